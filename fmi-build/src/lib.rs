@@ -1,1 +1,327 @@
+//! Build-time side of the FMI layer. The XML in `modelDescription/` is the single source of
+//! truth: this crate parses it, checks that it is a consistent FMI 2.0 co-simulation
+//! description (value references, ModelStructure), derives the GUID from its text, and
+//! generates the Rust variable table each FMU compiles against. The packager (`src/main.rs`)
+//! uses the same functions, so the GUID in the binary and in the packaged XML cannot differ.
 
+use quick_xml::events::{BytesStart, Event};
+use quick_xml::Reader;
+use std::collections::{BTreeMap, HashSet};
+use std::fmt::Write as _;
+
+/// Placeholder for the GUID in the source XML, replaced when packaging.
+pub const GUID_PLACEHOLDER: &str = "@GUID@";
+
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+pub enum VarType {
+    Real,
+    Integer,
+    Boolean,
+    String,
+    Enumeration,
+}
+
+#[derive(Clone, Debug)]
+pub struct Variable {
+    pub name: String,
+    pub value_reference: u32,
+    pub var_type: VarType,
+    pub causality: String,
+    pub variability: String,
+    pub start: Option<String>,
+    pub unit: Option<String>,
+    pub declared_type: Option<String>,
+    pub description: String,
+}
+
+#[derive(Clone, Debug, Default)]
+pub struct ModelDescription {
+    pub model_name: String,
+    pub model_identifier: String,
+    pub description: String,
+    pub variables: Vec<Variable>,
+    pub log_categories: Vec<String>,
+    /// Enumeration types: name → items (name, value, description).
+    pub enumerations: BTreeMap<String, Vec<(String, i32, String)>>,
+    pub units: Vec<String>,
+    /// 1-based indices listed in ModelStructure/Outputs and /InitialUnknowns.
+    pub outputs: Vec<usize>,
+    pub initial_unknowns: Vec<usize>,
+}
+
+fn attrs(e: &BytesStart) -> Result<BTreeMap<String, String>, String> {
+    let mut m = BTreeMap::new();
+    for a in e.attributes() {
+        let a = a.map_err(|err| format!("bad attribute: {err}"))?;
+        let key = a.key.into_inner().to_string();
+        let value = a
+            .normalized_value(quick_xml::XmlVersion::Implicit1_0)
+            .map_err(|err| format!("bad attribute value of {key}: {err}"))?;
+        m.insert(key, value.into_owned());
+    }
+    Ok(m)
+}
+
+/// Parses a modelDescription.xml (FMI 2.0, co-simulation) and checks its consistency.
+pub fn parse(xml: &str) -> Result<ModelDescription, String> {
+    let mut reader = Reader::from_str(xml);
+    let mut md = ModelDescription::default();
+    let mut stack: Vec<String> = Vec::new();
+    let mut current_enum: Option<String> = None;
+    loop {
+        let ev = reader.read_event().map_err(|e| format!("XML error at {}: {e}", reader.buffer_position()))?;
+        let (e, empty) = match &ev {
+            Event::Start(e) => (e, false),
+            Event::Empty(e) => (e, true),
+            Event::End(_) => {
+                stack.pop();
+                continue;
+            }
+            Event::Eof => break,
+            _ => continue,
+        };
+        let tag = e.name().into_inner().to_string();
+        let a = attrs(e)?;
+        let parent = stack.last().map(String::as_str).unwrap_or("");
+        match tag.as_str() {
+            "fmiModelDescription" => {
+                md.model_name = a.get("modelName").cloned().unwrap_or_default();
+                md.description = a.get("description").cloned().unwrap_or_default();
+                if a.get("fmiVersion").map(String::as_str) != Some("2.0") {
+                    return Err("fmiVersion must be 2.0".into());
+                }
+            }
+            "CoSimulation" => md.model_identifier = a.get("modelIdentifier").cloned().unwrap_or_default(),
+            "Unit" => md.units.push(a.get("name").cloned().unwrap_or_default()),
+            "Category" => md.log_categories.push(a.get("name").cloned().unwrap_or_default()),
+            "SimpleType" => {
+                let name = a.get("name").cloned().unwrap_or_default();
+                md.enumerations.entry(name.clone()).or_default();
+                current_enum = Some(name);
+            }
+            "Item" => {
+                let en = current_enum.clone().ok_or("Item outside SimpleType")?;
+                let v: i32 = a.get("value").and_then(|v| v.parse().ok()).ok_or("Item without integer value")?;
+                md.enumerations.get_mut(&en).unwrap().push((
+                    a.get("name").cloned().unwrap_or_default(),
+                    v,
+                    a.get("description").cloned().unwrap_or_default(),
+                ));
+            }
+            "ScalarVariable" => {
+                let name = a.get("name").cloned().ok_or("ScalarVariable without name")?;
+                let vr = a
+                    .get("valueReference")
+                    .and_then(|v| v.parse().ok())
+                    .ok_or_else(|| format!("{name}: bad valueReference"))?;
+                md.variables.push(Variable {
+                    name,
+                    value_reference: vr,
+                    var_type: VarType::Real,
+                    causality: a.get("causality").cloned().unwrap_or_else(|| "local".into()),
+                    variability: a.get("variability").cloned().unwrap_or_else(|| "continuous".into()),
+                    start: None,
+                    unit: None,
+                    declared_type: None,
+                    description: a.get("description").cloned().unwrap_or_default(),
+                });
+            }
+            "Real" | "Integer" | "Boolean" | "String" | "Enumeration" if parent == "ScalarVariable" => {
+                let v = md.variables.last_mut().ok_or("type element outside ScalarVariable")?;
+                v.var_type = match tag.as_str() {
+                    "Real" => VarType::Real,
+                    "Integer" => VarType::Integer,
+                    "Boolean" => VarType::Boolean,
+                    "String" => VarType::String,
+                    _ => VarType::Enumeration,
+                };
+                v.start = a.get("start").cloned();
+                v.unit = a.get("unit").cloned();
+                v.declared_type = a.get("declaredType").cloned();
+            }
+            "Unknown" => {
+                let idx: usize = a.get("index").and_then(|v| v.parse().ok()).ok_or("Unknown without index")?;
+                match parent {
+                    "Outputs" => md.outputs.push(idx),
+                    "InitialUnknowns" => md.initial_unknowns.push(idx),
+                    _ => {}
+                }
+            }
+            _ => {}
+        }
+        if !empty {
+            stack.push(tag);
+        }
+    }
+    check(&md)?;
+    Ok(md)
+}
+
+/// The checks that make the XML and the code agree and keep fmpy's validator quiet.
+fn check(md: &ModelDescription) -> Result<(), String> {
+    if md.model_identifier.is_empty() {
+        return Err("CoSimulation/@modelIdentifier missing".into());
+    }
+    let mut seen = HashSet::new();
+    for v in &md.variables {
+        if !seen.insert(v.value_reference) {
+            return Err(format!("{}: valueReference {} used twice", v.name, v.value_reference));
+        }
+        if let Some(u) = &v.unit {
+            if !md.units.contains(u) {
+                return Err(format!("{}: unit {u} not in UnitDefinitions", v.name));
+            }
+        }
+        if let Some(t) = &v.declared_type {
+            if !md.enumerations.contains_key(t) {
+                return Err(format!("{}: declaredType {t} not defined", v.name));
+            }
+        }
+        let needs_start = matches!(v.causality.as_str(), "parameter" | "input");
+        if needs_start != v.start.is_some() {
+            return Err(format!("{}: start value required exactly for parameters and inputs", v.name));
+        }
+    }
+    let indices = |pred: &dyn Fn(&Variable) -> bool| -> Vec<usize> {
+        md.variables.iter().enumerate().filter(|(_, v)| pred(v)).map(|(i, _)| i + 1).collect()
+    };
+    let outputs = indices(&|v| v.causality == "output");
+    if md.outputs != outputs {
+        return Err(format!("ModelStructure/Outputs must list {outputs:?}, lists {:?}", md.outputs));
+    }
+    let initial = indices(&|v| v.causality == "output" || v.causality == "calculatedParameter");
+    if md.initial_unknowns != initial {
+        return Err(format!("ModelStructure/InitialUnknowns must list {initial:?}, lists {:?}", md.initial_unknowns));
+    }
+    Ok(())
+}
+
+/// 128-bit FNV-1a of the source XML, formatted as a GUID. Stable across builds and machines.
+pub fn guid(xml: &str) -> String {
+    let mut h: u128 = 0x6c62272e07bb014262b821756295c58d;
+    for b in xml.bytes() {
+        h ^= b as u128;
+        h = h.wrapping_mul(0x0000000001000000000000000000013B);
+    }
+    let x = format!("{h:032x}");
+    format!("{{{}-{}-{}-{}-{}}}", &x[0..8], &x[8..12], &x[12..16], &x[16..20], &x[20..32])
+}
+
+/// The XML as packaged into the .fmu: the placeholder replaced by the GUID.
+pub fn packaged_xml(xml: &str) -> String {
+    xml.replace(GUID_PLACEHOLDER, &guid(xml))
+}
+
+fn const_name(name: &str) -> String {
+    name.chars().map(|c| if c.is_ascii_alphanumeric() { c.to_ascii_uppercase() } else { '_' }).collect()
+}
+
+/// Rust source with the model's identity and variable table, for `include!` by the FMU crate.
+pub fn generate_rust(md: &ModelDescription, xml: &str) -> String {
+    let mut s = String::new();
+    writeln!(s, "// Generated by fmi-build from the modelDescription XML. Do not edit.").unwrap();
+    writeln!(s, "pub const MODEL_IDENTIFIER: &str = {:?};", md.model_identifier).unwrap();
+    writeln!(s, "pub const GUID: &str = {:?};", guid(xml)).unwrap();
+    writeln!(s, "pub const LOG_CATEGORIES: &[&str] = &{:?};", md.log_categories).unwrap();
+    writeln!(s, "pub const VARIABLES: &[fmi_export::Variable] = &[").unwrap();
+    for v in &md.variables {
+        let ty = match v.var_type {
+            VarType::Real => "Real",
+            VarType::Integer | VarType::Enumeration => "Integer",
+            VarType::Boolean => "Boolean",
+            VarType::String => "String",
+        };
+        let start = match (&v.start, v.var_type) {
+            (None, _) => "None".to_string(),
+            (Some(x), VarType::Real) => format!("Some(fmi_export::Start::Real({:?}))", x.parse::<f64>().expect("Real start")),
+            (Some(x), VarType::Integer | VarType::Enumeration) => {
+                format!("Some(fmi_export::Start::Integer({}))", x.parse::<i32>().expect("Integer start"))
+            }
+            (Some(x), VarType::Boolean) => format!("Some(fmi_export::Start::Boolean({}))", x == "true" || x == "1"),
+            (Some(x), VarType::String) => format!("Some(fmi_export::Start::String({x:?}))"),
+        };
+        let causality = match v.causality.as_str() {
+            "parameter" => "Parameter",
+            "calculatedParameter" => "CalculatedParameter",
+            "input" => "Input",
+            "output" => "Output",
+            "local" => "Local",
+            other => panic!("{}: causality {other} not supported", v.name),
+        };
+        let variability = match v.variability.as_str() {
+            "constant" => "Constant",
+            "fixed" => "Fixed",
+            "tunable" => "Tunable",
+            "discrete" => "Discrete",
+            "continuous" => "Continuous",
+            other => panic!("{}: variability {other} not supported", v.name),
+        };
+        writeln!(
+            s,
+            "    fmi_export::Variable {{ name: {:?}, vr: {}, ty: fmi_export::VarType::{ty}, causality: fmi_export::Causality::{causality}, variability: fmi_export::Variability::{variability}, start: {start} }},",
+            v.name, v.value_reference
+        )
+        .unwrap();
+    }
+    writeln!(s, "];").unwrap();
+    writeln!(s, "/// Value references, named after the variables.").unwrap();
+    writeln!(s, "#[allow(dead_code)]\npub mod vr {{").unwrap();
+    for v in &md.variables {
+        writeln!(s, "    pub const {}: u32 = {};", const_name(&v.name), v.value_reference).unwrap();
+    }
+    writeln!(s, "}}").unwrap();
+    for (name, items) in &md.enumerations {
+        writeln!(s, "/// Items of the enumeration type {name}.\n#[allow(dead_code)]\npub mod {} {{", name.to_lowercase()).unwrap();
+        for (item, value, _) in items {
+            writeln!(s, "    pub const {}: i32 = {value};", const_name(item)).unwrap();
+        }
+        writeln!(s, "}}").unwrap();
+    }
+    s
+}
+
+/// For an FMU crate's build.rs: parse `../modelDescription/<name>.xml`, fail the build on any
+/// inconsistency, and write `$OUT_DIR/model_description.rs`.
+pub fn build_script(xml_path: &str) {
+    println!("cargo:rerun-if-changed={xml_path}");
+    let xml = std::fs::read_to_string(xml_path).unwrap_or_else(|e| panic!("{xml_path}: {e}"));
+    let md = parse(&xml).unwrap_or_else(|e| panic!("{xml_path}: {e}"));
+    let out = std::path::Path::new(&std::env::var("OUT_DIR").unwrap()).join("model_description.rs");
+    std::fs::write(out, generate_rust(&md, &xml)).unwrap();
+}
+
+pub mod doc;
+pub mod package;
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    fn source(name: &str) -> String {
+        std::fs::read_to_string(format!("{}/../modelDescription/{name}.xml", env!("CARGO_MANIFEST_DIR"))).unwrap()
+    }
+
+    #[test]
+    fn both_model_descriptions_parse_and_are_consistent() {
+        for name in ["InductionMotor", "DeltaSigmaModulator"] {
+            let md = parse(&source(name)).unwrap();
+            assert_eq!(md.model_identifier, name);
+            assert!(!md.outputs.is_empty());
+        }
+    }
+
+    #[test]
+    fn guid_changes_with_the_text_and_is_substituted() {
+        let xml = source("InductionMotor");
+        let g = guid(&xml);
+        assert_eq!(g.len(), 38);
+        assert_ne!(g, guid(&xml.replace("17.7", "17.8")));
+        assert!(packaged_xml(&xml).contains(&format!("guid=\"{g}\"")));
+    }
+
+    #[test]
+    fn wrong_model_structure_is_rejected() {
+        let xml = source("InductionMotor").replace("<Unknown index=\"29\" dependencies=\"\"/>", "");
+        assert!(parse(&xml).unwrap_err().contains("Outputs"));
+    }
+}

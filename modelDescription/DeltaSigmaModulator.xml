@@ -1,0 +1,103 @@
+<?xml version="1.0" encoding="UTF-8"?>
+<fmiModelDescription
+  fmiVersion="2.0"
+  modelName="DeltaSigmaModulator"
+  guid="@GUID@"
+  description="Delta-sigma modulator (pulse density modulation of one bridge leg) that designs its noise transfer function at initialization: DELSIG synthesizeNTF, the motor-aware FIR NTF of Callegari and Bizzarri (ICECS 2012) by semidefinite programming, or user coefficients"
+  generationTool="deltasigma-drive fmi-build"
+  variableNamingConvention="flat"
+  numberOfEventIndicators="0">
+
+  <CoSimulation
+    modelIdentifier="DeltaSigmaModulator"
+    canHandleVariableCommunicationStepSize="true"
+    canInterpolateInputs="false"
+    maxOutputDerivativeOrder="0"
+    canRunAsynchronuously="false"
+    canBeInstantiatedOnlyOncePerProcess="false"
+    canNotUseMemoryManagementFunctions="true"
+    canGetAndSetFMUstate="true"
+    canSerializeFMUstate="true"
+    providesDirectionalDerivative="false"/>
+
+  <UnitDefinitions>
+    <Unit name="H"><BaseUnit kg="1" m="2" s="-2" A="-2"/></Unit>
+    <Unit name="Hz"><BaseUnit s="-1"/></Unit>
+    <Unit name="Ohm"><BaseUnit kg="1" m="2" s="-3" A="-2"/></Unit>
+    <Unit name="V"><BaseUnit kg="1" m="2" s="-3" A="-1"/></Unit>
+    <Unit name="dB"><BaseUnit/></Unit>
+  </UnitDefinitions>
+
+  <TypeDefinitions>
+    <SimpleType name="NtfDesign">
+      <Enumeration>
+        <Item name="delsig" value="1" description="DELSIG synthesizeNTF(order, osr, opt, h_inf, 0)"/>
+        <Item name="motor_fir" value="2" description="FIR NTF of order fir_order minimizing the motor current noise at design_slip, peak gain h_inf (SDP)"/>
+        <Item name="custom" value="3" description="Coefficients or zeros/poles given in ntf_custom"/>
+      </Enumeration>
+    </SimpleType>
+  </TypeDefinitions>
+
+  <LogCategories>
+    <Category name="logStatusWarning" description="Warnings, overload"/>
+    <Category name="logStatusError" description="Errors: bad parameters, infeasible designs, illegal calls"/>
+    <Category name="logInfo" description="NTF design details"/>
+    <Category name="logCalls" description="Every fmi2 function call"/>
+  </LogCategories>
+
+  <DefaultExperiment startTime="0" stopTime="0.1" stepSize="1e-5"/>
+
+  <ModelVariables>
+    <!-- 1 --><ScalarVariable name="fs" valueReference="0" causality="parameter" variability="fixed" description="Modulator clock; ticks at t_start + k/fs"><Real unit="Hz" start="100000"/></ScalarVariable>
+    <!-- 2 --><ScalarVariable name="v_full_scale" valueReference="1" causality="parameter" variability="fixed" description="Outer output levels are +-v_full_scale"><Real unit="V" start="320"/></ScalarVariable>
+    <!-- 3 --><ScalarVariable name="quantizer_levels" valueReference="2" causality="parameter" variability="fixed" description="Number L of equally spaced output levels (at least 2)"><Integer start="2"/></ScalarVariable>
+    <!-- 4 --><ScalarVariable name="ntf_design" valueReference="3" causality="parameter" variability="fixed" description="Which NTF"><Enumeration declaredType="NtfDesign" start="1"/></ScalarVariable>
+    <!-- 5 --><ScalarVariable name="order" valueReference="4" causality="parameter" variability="fixed" description="DELSIG modulator order (1..8)"><Integer start="4"/></ScalarVariable>
+    <!-- 6 --><ScalarVariable name="osr" valueReference="5" causality="parameter" variability="fixed" description="DELSIG over-sampling ratio"><Real start="1000"/></ScalarVariable>
+    <!-- 7 --><ScalarVariable name="opt" valueReference="6" causality="parameter" variability="fixed" description="DELSIG zero optimization flag 0..3"><Integer start="3"/></ScalarVariable>
+    <!-- 8 --><ScalarVariable name="h_inf" valueReference="7" causality="parameter" variability="fixed" description="Maximum NTF gain (Lee criterion), both designs"><Real start="1.5"/></ScalarVariable>
+    <!-- 9 --><ScalarVariable name="fir_order" valueReference="8" causality="parameter" variability="fixed" description="Order of the motor-aware FIR NTF (1..64)"><Integer start="8"/></ScalarVariable>
+    <!-- 10 --><ScalarVariable name="design_slip" valueReference="9" causality="parameter" variability="fixed" description="Slip at which the motor admittance weights the FIR design"><Real start="0.2"/></ScalarVariable>
+    <!-- 11 --><ScalarVariable name="motor_Rs" valueReference="10" causality="parameter" variability="fixed" description="Motor stator resistance (design and prediction)"><Real unit="Ohm" start="17.7"/></ScalarVariable>
+    <!-- 12 --><ScalarVariable name="motor_Rr" valueReference="11" causality="parameter" variability="fixed" description="Motor rotor resistance"><Real unit="Ohm" start="13.8"/></ScalarVariable>
+    <!-- 13 --><ScalarVariable name="motor_Ls" valueReference="12" causality="parameter" variability="fixed" description="Motor stator inductance"><Real unit="H" start="0.4592"/></ScalarVariable>
+    <!-- 14 --><ScalarVariable name="motor_Lr" valueReference="13" causality="parameter" variability="fixed" description="Motor rotor inductance"><Real unit="H" start="0.457"/></ScalarVariable>
+    <!-- 15 --><ScalarVariable name="motor_Lm" valueReference="14" causality="parameter" variability="fixed" description="Motor magnetizing inductance"><Real unit="H" start="0.4425"/></ScalarVariable>
+    <!-- 16 --><ScalarVariable name="ntf_custom" valueReference="15" causality="parameter" variability="fixed" description="For ntf_design=custom: JSON {&quot;b&quot;:[...],&quot;a&quot;:[...]} or {&quot;zeros&quot;:[[re,im],...],&quot;poles&quot;:[[re,im],...]}"><String start=""/></ScalarVariable>
+    <!-- 17 --><ScalarVariable name="dither" valueReference="16" causality="parameter" variability="fixed" description="RMS of Gaussian dither on the normalized quantizer input"><Real start="0"/></ScalarVariable>
+    <!-- 18 --><ScalarVariable name="seed" valueReference="17" causality="parameter" variability="fixed" description="Dither seed"><Integer start="1"/></ScalarVariable>
+    <!-- 19 --><ScalarVariable name="eval_slip" valueReference="18" causality="parameter" variability="fixed" description="Slip of the SNR prediction"><Real start="0.2"/></ScalarVariable>
+    <!-- 20 --><ScalarVariable name="eval_amplitude" valueReference="19" causality="parameter" variability="fixed" description="Sine amplitude of the SNR prediction"><Real unit="V" start="190"/></ScalarVariable>
+    <!-- 21 --><ScalarVariable name="eval_frequency" valueReference="20" causality="parameter" variability="fixed" description="Sine frequency of the SNR prediction"><Real unit="Hz" start="50"/></ScalarVariable>
+    <!-- 22 --><ScalarVariable name="ntf" valueReference="21" causality="calculatedParameter" variability="fixed" description="Designed NTF as JSON: b, a in powers of 1/z (b[0]=a[0]=1), zeros, poles"><String/></ScalarVariable>
+    <!-- 23 --><ScalarVariable name="ntf_peak_gain" valueReference="22" causality="calculatedParameter" variability="fixed" description="max over frequency of abs(NTF)"><Real/></ScalarVariable>
+    <!-- 24 --><ScalarVariable name="noise_gain" valueReference="23" causality="calculatedParameter" variability="fixed" description="(1/pi) integral over [0, pi] of abs(NTF)^2 abs(Yhat)^2 at eval_slip"><Real/></ScalarVariable>
+    <!-- 25 --><ScalarVariable name="predicted_snr_db" valueReference="24" causality="calculatedParameter" variability="fixed" description="Linear-model current SNR at the evaluation point (physically consistent convention)"><Real unit="dB"/></ScalarVariable>
+    <!-- 26 --><ScalarVariable name="predicted_snr_paper_db" valueReference="25" causality="calculatedParameter" variability="fixed" description="predicted_snr_db + 10 log10(2): the convention of the paper's Table I"><Real unit="dB"/></ScalarVariable>
+    <!-- 27 --><ScalarVariable name="v_ref" valueReference="26" causality="input" variability="continuous" description="Reference voltage of the leg, held over the step"><Real unit="V" start="0"/></ScalarVariable>
+    <!-- 28 --><ScalarVariable name="v_out" valueReference="27" causality="output" variability="discrete" description="Output level of the last tick in the step"><Real unit="V"/></ScalarVariable>
+    <!-- 29 --><ScalarVariable name="v_out_avg" valueReference="28" causality="output" variability="discrete" description="Mean output level over the ticks in the step"><Real unit="V"/></ScalarVariable>
+    <!-- 30 --><ScalarVariable name="y_peak" valueReference="29" causality="output" variability="discrete" description="Largest abs(quantizer input) so far, normalized"><Real/></ScalarVariable>
+    <!-- 31 --><ScalarVariable name="overload" valueReference="30" causality="output" variability="discrete" description="Quantizer input has left the stability bound"><Boolean/></ScalarVariable>
+  </ModelVariables>
+
+  <ModelStructure>
+    <Outputs>
+      <Unknown index="28" dependencies=""/>
+      <Unknown index="29" dependencies=""/>
+      <Unknown index="30" dependencies=""/>
+      <Unknown index="31" dependencies=""/>
+    </Outputs>
+    <InitialUnknowns>
+      <Unknown index="22"/>
+      <Unknown index="23"/>
+      <Unknown index="24"/>
+      <Unknown index="25"/>
+      <Unknown index="26"/>
+      <Unknown index="28"/>
+      <Unknown index="29"/>
+      <Unknown index="30"/>
+      <Unknown index="31"/>
+    </InitialUnknowns>
+  </ModelStructure>
+</fmiModelDescription>

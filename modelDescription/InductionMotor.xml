@@ -1,0 +1,117 @@
+<?xml version="1.0" encoding="UTF-8"?>
+<fmiModelDescription
+  fmiVersion="2.0"
+  modelName="InductionMotor"
+  guid="@GUID@"
+  description="Three-phase induction motor: nonlinear dq model (Callegari and Bizzarri, ICECS 2012, eq. 1) or linearized per-phase admittance (eq. 2)"
+  generationTool="deltasigma-drive fmi-build"
+  variableNamingConvention="flat"
+  numberOfEventIndicators="0">
+
+  <CoSimulation
+    modelIdentifier="InductionMotor"
+    canHandleVariableCommunicationStepSize="true"
+    canInterpolateInputs="false"
+    maxOutputDerivativeOrder="0"
+    canRunAsynchronuously="false"
+    canBeInstantiatedOnlyOncePerProcess="false"
+    canNotUseMemoryManagementFunctions="true"
+    canGetAndSetFMUstate="true"
+    canSerializeFMUstate="true"
+    providesDirectionalDerivative="false"/>
+
+  <UnitDefinitions>
+    <Unit name="A"><BaseUnit A="1"/></Unit>
+    <Unit name="H"><BaseUnit kg="1" m="2" s="-2" A="-2"/></Unit>
+    <Unit name="Hz"><BaseUnit s="-1"/></Unit>
+    <Unit name="N.m"><BaseUnit kg="1" m="2" s="-2"/></Unit>
+    <Unit name="N.m.s"><BaseUnit kg="1" m="2" s="-1"/></Unit>
+    <Unit name="Ohm"><BaseUnit kg="1" m="2" s="-3" A="-2"/></Unit>
+    <Unit name="V"><BaseUnit kg="1" m="2" s="-3" A="-1"/></Unit>
+    <Unit name="kg.m2"><BaseUnit kg="1" m="2"/></Unit>
+    <Unit name="rad/s"><BaseUnit s="-1" rad="1"/></Unit>
+  </UnitDefinitions>
+
+  <TypeDefinitions>
+    <SimpleType name="MotorModel">
+      <Enumeration>
+        <Item name="nonlinear" value="1" description="eq. (1): nonlinear dq model with mechanics"/>
+        <Item name="linearized" value="2" description="eq. (2): per-phase admittance at the parameter slip"/>
+      </Enumeration>
+    </SimpleType>
+  </TypeDefinitions>
+
+  <LogCategories>
+    <Category name="logStatusWarning" description="Warnings"/>
+    <Category name="logStatusError" description="Errors: bad parameters, illegal calls"/>
+    <Category name="logInfo" description="Initialization and design details"/>
+    <Category name="logCalls" description="Every fmi2 function call"/>
+  </LogCategories>
+
+  <DefaultExperiment startTime="0" stopTime="1" stepSize="1e-4"/>
+
+  <ModelVariables>
+    <!-- 1 --><ScalarVariable name="model" valueReference="0" causality="parameter" variability="fixed" description="Which motor model"><Enumeration declaredType="MotorModel" start="1"/></ScalarVariable>
+    <!-- 2 --><ScalarVariable name="P" valueReference="1" causality="parameter" variability="fixed" description="Number of poles (even, at least 2)"><Integer start="4"/></ScalarVariable>
+    <!-- 3 --><ScalarVariable name="B" valueReference="2" causality="parameter" variability="fixed" description="Damping (windage and friction)"><Real unit="N.m.s" start="0.025"/></ScalarVariable>
+    <!-- 4 --><ScalarVariable name="J" valueReference="3" causality="parameter" variability="fixed" description="Moment of inertia"><Real unit="kg.m2" start="0.025"/></ScalarVariable>
+    <!-- 5 --><ScalarVariable name="Rs" valueReference="4" causality="parameter" variability="fixed" description="Stator resistance"><Real unit="Ohm" start="17.7"/></ScalarVariable>
+    <!-- 6 --><ScalarVariable name="Rr" valueReference="5" causality="parameter" variability="fixed" description="Rotor resistance"><Real unit="Ohm" start="13.8"/></ScalarVariable>
+    <!-- 7 --><ScalarVariable name="Ls" valueReference="6" causality="parameter" variability="fixed" description="Total three-phase stator inductance"><Real unit="H" start="0.4592"/></ScalarVariable>
+    <!-- 8 --><ScalarVariable name="Lr" valueReference="7" causality="parameter" variability="fixed" description="Total three-phase rotor inductance"><Real unit="H" start="0.457"/></ScalarVariable>
+    <!-- 9 --><ScalarVariable name="Lm" valueReference="8" causality="parameter" variability="fixed" description="Magnetizing inductance (Lm^2 must be below Ls*Lr)"><Real unit="H" start="0.4425"/></ScalarVariable>
+    <!-- 10 --><ScalarVariable name="f_supply" valueReference="9" causality="parameter" variability="fixed" description="Supply frequency used for slip_actual and the linearized speed"><Real unit="Hz" start="50"/></ScalarVariable>
+    <!-- 11 --><ScalarVariable name="slip" valueReference="10" causality="parameter" variability="fixed" description="Slip of the linearized model, in (0, 1]"><Real start="0.2"/></ScalarVariable>
+    <!-- 12 --><ScalarVariable name="w_m_start" valueReference="11" causality="parameter" variability="fixed" description="Initial mechanical speed (nonlinear model)"><Real unit="rad/s" start="0"/></ScalarVariable>
+    <!-- 13 --><ScalarVariable name="v_a" valueReference="12" causality="input" variability="continuous" description="Phase a (leg) voltage, held over the step"><Real unit="V" start="0"/></ScalarVariable>
+    <!-- 14 --><ScalarVariable name="v_b" valueReference="13" causality="input" variability="continuous" description="Phase b (leg) voltage, held over the step"><Real unit="V" start="0"/></ScalarVariable>
+    <!-- 15 --><ScalarVariable name="v_c" valueReference="14" causality="input" variability="continuous" description="Phase c (leg) voltage, held over the step"><Real unit="V" start="0"/></ScalarVariable>
+    <!-- 16 --><ScalarVariable name="load_torque" valueReference="15" causality="input" variability="continuous" description="Mechanical load torque Lambda"><Real unit="N.m" start="0"/></ScalarVariable>
+    <!-- 17 --><ScalarVariable name="i_a" valueReference="16" causality="output" variability="continuous" description="Phase a current at the end of the step"><Real unit="A"/></ScalarVariable>
+    <!-- 18 --><ScalarVariable name="i_b" valueReference="17" causality="output" variability="continuous" description="Phase b current at the end of the step"><Real unit="A"/></ScalarVariable>
+    <!-- 19 --><ScalarVariable name="i_c" valueReference="18" causality="output" variability="continuous" description="Phase c current at the end of the step"><Real unit="A"/></ScalarVariable>
+    <!-- 20 --><ScalarVariable name="i_a_avg" valueReference="19" causality="output" variability="continuous" description="Phase a current averaged over the last step"><Real unit="A"/></ScalarVariable>
+    <!-- 21 --><ScalarVariable name="i_b_avg" valueReference="20" causality="output" variability="continuous" description="Phase b current averaged over the last step"><Real unit="A"/></ScalarVariable>
+    <!-- 22 --><ScalarVariable name="i_c_avg" valueReference="21" causality="output" variability="continuous" description="Phase c current averaged over the last step"><Real unit="A"/></ScalarVariable>
+    <!-- 23 --><ScalarVariable name="i_sd" valueReference="22" causality="output" variability="continuous" description="Stator current, d axis (power-invariant Clarke frame)"><Real unit="A"/></ScalarVariable>
+    <!-- 24 --><ScalarVariable name="i_sq" valueReference="23" causality="output" variability="continuous" description="Stator current, q axis"><Real unit="A"/></ScalarVariable>
+    <!-- 25 --><ScalarVariable name="i_rd" valueReference="24" causality="output" variability="continuous" description="Rotor current, d axis"><Real unit="A"/></ScalarVariable>
+    <!-- 26 --><ScalarVariable name="i_rq" valueReference="25" causality="output" variability="continuous" description="Rotor current, q axis"><Real unit="A"/></ScalarVariable>
+    <!-- 27 --><ScalarVariable name="w_m" valueReference="26" causality="output" variability="continuous" description="Mechanical angular speed"><Real unit="rad/s"/></ScalarVariable>
+    <!-- 28 --><ScalarVariable name="torque" valueReference="27" causality="output" variability="continuous" description="Electromagnetic torque"><Real unit="N.m"/></ScalarVariable>
+    <!-- 29 --><ScalarVariable name="slip_actual" valueReference="28" causality="output" variability="continuous" description="1 - (P/2) w_m / (2 pi f_supply)"><Real/></ScalarVariable>
+  </ModelVariables>
+
+  <ModelStructure>
+    <Outputs>
+      <Unknown index="17" dependencies=""/>
+      <Unknown index="18" dependencies=""/>
+      <Unknown index="19" dependencies=""/>
+      <Unknown index="20" dependencies=""/>
+      <Unknown index="21" dependencies=""/>
+      <Unknown index="22" dependencies=""/>
+      <Unknown index="23" dependencies=""/>
+      <Unknown index="24" dependencies=""/>
+      <Unknown index="25" dependencies=""/>
+      <Unknown index="26" dependencies=""/>
+      <Unknown index="27" dependencies=""/>
+      <Unknown index="28" dependencies=""/>
+      <Unknown index="29" dependencies=""/>
+    </Outputs>
+    <InitialUnknowns>
+      <Unknown index="17"/>
+      <Unknown index="18"/>
+      <Unknown index="19"/>
+      <Unknown index="20"/>
+      <Unknown index="21"/>
+      <Unknown index="22"/>
+      <Unknown index="23"/>
+      <Unknown index="24"/>
+      <Unknown index="25"/>
+      <Unknown index="26"/>
+      <Unknown index="27"/>
+      <Unknown index="28"/>
+      <Unknown index="29"/>
+    </InitialUnknowns>
+  </ModelStructure>
+</fmiModelDescription>
