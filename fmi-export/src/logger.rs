@@ -1,0 +1,84 @@
+//! Logging through the master's `fmi2CallbackLogger`, by category.
+
+use crate::Status;
+use std::ffi::CString;
+use std::os::raw::{c_char, c_int, c_void};
+
+/// `fmi2CallbackLogger`: variadic, so the message is always passed as the argument of a
+/// `"%s"` format (a `%` in a message must not be interpreted by the master's printf).
+pub type LoggerFn = unsafe extern "C" fn(*mut c_void, *const c_char, c_int, *const c_char, *const c_char, ...);
+
+pub(crate) const WARNING: &str = "logStatusWarning";
+pub(crate) const ERROR: &str = "logStatusError";
+pub(crate) const INFO: &str = "logInfo";
+pub(crate) const CALLS: &str = "logCalls";
+
+pub struct Logger {
+    callback: Option<LoggerFn>,
+    env: *mut c_void,
+    instance_name: CString,
+    categories: &'static [&'static str],
+    enabled: Vec<bool>,
+}
+
+fn c_string(s: &str) -> CString {
+    CString::new(s.replace('\0', "\\0")).expect("NULs replaced")
+}
+
+impl Logger {
+    /// Errors and warnings are on from the start; the other categories follow `logging_on`.
+    pub(crate) fn new(
+        callback: Option<LoggerFn>,
+        env: *mut c_void,
+        instance_name: &str,
+        categories: &'static [&'static str],
+        logging_on: bool,
+    ) -> Self {
+        let enabled = categories.iter().map(|c| logging_on || *c == ERROR || *c == WARNING).collect();
+        Logger { callback, env, instance_name: c_string(instance_name), categories, enabled }
+    }
+
+    /// `fmi2SetDebugLogging`: no categories means all of them.
+    pub(crate) fn set_categories(&mut self, on: bool, names: &[&str]) -> Result<(), String> {
+        if names.is_empty() {
+            self.enabled.iter_mut().for_each(|e| *e = on);
+            return Ok(());
+        }
+        for name in names {
+            match self.categories.iter().position(|c| c == name) {
+                Some(i) => self.enabled[i] = on,
+                None => return Err(format!("unknown log category \"{name}\"; known: {}", self.categories.join(", "))),
+            }
+        }
+        Ok(())
+    }
+
+    pub fn is_enabled(&self, category: &str) -> bool {
+        self.categories.iter().zip(&self.enabled).any(|(c, e)| *e && *c == category)
+    }
+
+    pub fn log(&self, status: Status, category: &str, message: &str) {
+        let Some(cb) = self.callback else { return };
+        if !self.is_enabled(category) {
+            return;
+        }
+        let cat = c_string(category);
+        let msg = c_string(message);
+        // SAFETY: the master gave this callback and environment at fmi2Instantiate for the
+        // lifetime of the instance; all strings are NUL-terminated and outlive the call; the
+        // format "%s" consumes exactly the one string argument passed.
+        unsafe {
+            cb(self.env, self.instance_name.as_ptr(), status as c_int, cat.as_ptr(), c"%s".as_ptr(), msg.as_ptr());
+        }
+    }
+
+    pub(crate) fn error(&self, message: &str) {
+        self.log(Status::Error, ERROR, message)
+    }
+
+    pub(crate) fn call(&self, message: impl FnOnce() -> String) {
+        if self.is_enabled(CALLS) {
+            self.log(Status::Ok, CALLS, &message());
+        }
+    }
+}
