@@ -1,0 +1,181 @@
+//! Pure physics of the InductionMotor FMU (no FMI, no FFI, no `unsafe`):
+//! the nonlinear dq model of eq. (1) and the linearized per-phase admittance of eq. (2) of
+//! Callegari & Bizzarri, ICECS 2012, both driven by phase voltages held over each step (ZOH).
+
+// Fixed-size per-phase/per-state loops read clearer indexed.
+#![allow(clippy::needless_range_loop)]
+
+mod linearized;
+mod nonlinear;
+
+pub use linearized::{validate_slip, zoh_discretize, LinearizedMotor, Zoh};
+pub use nonlinear::{NonlinearMotor, MAX_SUBSTEP};
+
+use drive_math::ElectricalParams;
+
+/// FMI variable names of the electrical parameters, in `ElectricalParams` order.
+pub const ELEC_NAMES: [&str; 5] = ["Rs", "Rr", "Ls", "Lr", "Lm"];
+
+/// Motor parameters (the paper's Table of motor parameters is the `Default`).
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct MotorParams {
+    pub elec: ElectricalParams,
+    /// Number of poles P (not pole pairs).
+    pub poles: i32,
+    /// Viscous friction B [N·m·s].
+    pub b: f64,
+    /// Inertia J [kg·m²].
+    pub j: f64,
+}
+
+impl Default for MotorParams {
+    fn default() -> Self {
+        MotorParams {
+            elec: ElectricalParams::default(),
+            poles: 4,
+            b: 0.025,
+            j: 0.025,
+        }
+    }
+}
+
+impl MotorParams {
+    /// Err("<FMI variable name>: <reason>") naming one of P, B, J, Rs, Rr, Ls, Lr, Lm.
+    pub fn validate(&self) -> Result<(), String> {
+        if self.poles < 2 || self.poles % 2 != 0 {
+            return Err(format!(
+                "P: number of poles must be even and >= 2, got {}",
+                self.poles
+            ));
+        }
+        if !self.b.is_finite() {
+            return Err(format!("B: must be finite, got {}", self.b));
+        }
+        if self.b < 0.0 {
+            return Err(format!("B: must be >= 0, got {}", self.b));
+        }
+        if !self.j.is_finite() {
+            return Err(format!("J: must be finite, got {}", self.j));
+        }
+        if self.j <= 0.0 {
+            return Err(format!("J: must be > 0, got {}", self.j));
+        }
+        self.elec.validate(ELEC_NAMES)
+    }
+}
+
+/// Slip σ = 1 − (P/2)·w_m/(2π·f_supply).
+pub fn slip(poles: i32, w_m: f64, f_supply: f64) -> f64 {
+    1.0 - 0.5 * poles as f64 * w_m / (2.0 * std::f64::consts::PI * f_supply)
+}
+
+const SQRT_2_3: f64 = 0.816_496_580_927_726_1; // √(2/3)
+const INV_SQRT_6: f64 = 0.408_248_290_463_863_1; // 1/√6
+const INV_SQRT_2: f64 = std::f64::consts::FRAC_1_SQRT_2;
+
+/// Power-invariant Clarke transform; the zero sequence (floating neutral) is dropped.
+#[inline(always)]
+pub fn clarke(abc: [f64; 3]) -> [f64; 2] {
+    let [a, b, c] = abc;
+    [SQRT_2_3 * (a - 0.5 * b - 0.5 * c), INV_SQRT_2 * (b - c)]
+}
+
+/// Inverse of [`clarke`] with zero zero-sequence component (phase currents sum to 0).
+#[inline(always)]
+pub fn inverse_clarke(dq: [f64; 2]) -> [f64; 3] {
+    let [d, q] = dq;
+    [
+        SQRT_2_3 * d,
+        -INV_SQRT_6 * d + INV_SQRT_2 * q,
+        -INV_SQRT_6 * d - INV_SQRT_2 * q,
+    ]
+}
+
+/// Phase currents at the end of a step and their mean over the step.
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct StepOutput {
+    pub i_abc: [f64; 3],
+    pub i_abc_avg: [f64; 3],
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn clarke_roundtrip_and_power_invariance() {
+        let dq = [1.3, -0.7];
+        let abc = inverse_clarke(dq);
+        assert!((abc.iter().sum::<f64>()).abs() < 1e-15);
+        let back = clarke(abc);
+        assert!((back[0] - dq[0]).abs() < 1e-15 && (back[1] - dq[1]).abs() < 1e-15);
+        // Zero sequence is removed: inverse(clarke(x)) = x − mean(x).
+        let x = [3.0, -1.0, 5.0];
+        let m = (x[0] + x[1] + x[2]) / 3.0;
+        let y = inverse_clarke(clarke(x));
+        for k in 0..3 {
+            assert!((y[k] - (x[k] - m)).abs() < 1e-14);
+        }
+        // Power invariance for zero-sum currents: Σ v·i = v_dq·i_dq (any v).
+        let v = [2.0, 7.0, -4.0];
+        let p_abc: f64 = v.iter().zip(abc.iter()).map(|(a, b)| a * b).sum();
+        let vdq = clarke(v);
+        assert!((p_abc - (vdq[0] * dq[0] + vdq[1] * dq[1])).abs() < 1e-13);
+        // Balanced 320 V positive sequence → |v_dq| = √(3/2)·320, rotating d → q.
+        let w: f64 = 0.3;
+        let tau = 2.0 * std::f64::consts::PI / 3.0;
+        let v = [
+            320.0 * w.cos(),
+            320.0 * (w - tau).cos(),
+            320.0 * (w + tau).cos(),
+        ];
+        let vdq = clarke(v);
+        let r = 320.0 * 1.5f64.sqrt();
+        assert!((vdq[0] - r * w.cos()).abs() < 1e-12 && (vdq[1] - r * w.sin()).abs() < 1e-12);
+    }
+
+    #[test]
+    fn validate_names_the_parameter() {
+        let ok = MotorParams::default();
+        assert!(ok.validate().is_ok());
+        let first = |p: MotorParams| {
+            p.validate()
+                .unwrap_err()
+                .split(':')
+                .next()
+                .unwrap()
+                .to_string()
+        };
+        assert_eq!(first(MotorParams { poles: 3, ..ok }), "P");
+        assert_eq!(first(MotorParams { poles: 0, ..ok }), "P");
+        assert_eq!(first(MotorParams { poles: -4, ..ok }), "P");
+        assert_eq!(first(MotorParams { b: -1e-9, ..ok }), "B");
+        assert_eq!(first(MotorParams { b: f64::NAN, ..ok }), "B");
+        assert!(MotorParams { b: 0.0, ..ok }.validate().is_ok());
+        assert_eq!(first(MotorParams { j: 0.0, ..ok }), "J");
+        assert_eq!(
+            first(MotorParams {
+                j: f64::INFINITY,
+                ..ok
+            }),
+            "J"
+        );
+        let e = |f: fn(&mut ElectricalParams)| {
+            let mut p = ok;
+            f(&mut p.elec);
+            first(p)
+        };
+        assert_eq!(e(|p| p.rs = 0.0), "Rs");
+        assert_eq!(e(|p| p.rr = -1.0), "Rr");
+        assert_eq!(e(|p| p.ls = f64::NAN), "Ls");
+        assert_eq!(e(|p| p.lr = 0.0), "Lr");
+        assert_eq!(e(|p| p.lm = f64::NEG_INFINITY), "Lm");
+        assert_eq!(e(|p| p.lm = 0.46), "Lm"); // Lm² ≥ Ls·Lr
+    }
+
+    #[test]
+    fn slip_formula() {
+        assert!((slip(4, 50.0 * std::f64::consts::PI, 50.0)).abs() < 1e-15);
+        assert!((slip(4, 0.0, 50.0) - 1.0).abs() < 1e-15);
+    }
+}
