@@ -1,1 +1,7 @@
-//! InductionMotor FMU.
+//! InductionMotor FMU: the physics in [`physics`], the FMI model in [`fmu`]; the C ABI comes
+//! from `fmi-export`.
+
+pub mod fmu;
+pub mod physics;
+
+fmi_export::export_fmi2!(crate::fmu::InductionMotor);

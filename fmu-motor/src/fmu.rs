@@ -1,0 +1,237 @@
+//! The InductionMotor as an FMI co-simulation model: variables of SPEC §4 mapped onto
+//! [`crate::physics`].
+
+use crate::physics::{self, clarke, validate_slip, LinearizedMotor, MotorParams, NonlinearMotor, StepOutput};
+use fmi_export::{CoSimModel, Context, StateReader, StateWriter};
+
+mod md {
+    include!(concat!(env!("OUT_DIR"), "/model_description.rs"));
+}
+pub use md::{motormodel, vr, GUID, MODEL_IDENTIFIER, VARIABLES};
+
+enum Sim {
+    Nonlinear(NonlinearMotor),
+    Linearized(LinearizedMotor),
+}
+
+pub struct InductionMotor {
+    model: i32,
+    params: MotorParams,
+    f_supply: f64,
+    slip: f64,
+    w_m_start: f64,
+    v_abc: [f64; 3],
+    load_torque: f64,
+    i_abc: [f64; 3],
+    i_abc_avg: [f64; 3],
+    i_s: [f64; 2],
+    i_r: [f64; 2],
+    w_m: f64,
+    torque: f64,
+    sim: Option<Sim>,
+}
+
+impl InductionMotor {
+    fn slip_actual(&self) -> f64 {
+        physics::slip(self.params.poles, self.w_m, self.f_supply)
+    }
+
+    /// Outputs from the simulator's state after a step (or at initialization).
+    fn update_outputs(&mut self, out: Option<StepOutput>) {
+        match &self.sim {
+            Some(Sim::Nonlinear(m)) => {
+                let s = m.state();
+                self.i_s = [s[0], s[1]];
+                self.i_r = [s[2], s[3]];
+                self.w_m = s[4];
+                self.torque = m.torque();
+                self.i_abc = m.i_abc();
+            }
+            Some(Sim::Linearized(m)) => {
+                self.i_abc = m.stator_currents();
+                self.i_s = clarke(self.i_abc);
+                self.i_r = clarke(m.rotor_currents());
+                // Constant speed at the parameter slip; torque from the dq currents as eq. (1).
+                self.w_m = (1.0 - self.slip) * 2.0 * std::f64::consts::PI * self.f_supply * 2.0 / self.params.poles as f64;
+                let (p, lm) = (self.params.poles as f64, self.params.elec.lm);
+                self.torque = 0.75 * p * lm * (self.i_s[1] * self.i_r[0] - self.i_s[0] * self.i_r[1]);
+            }
+            None => {}
+        }
+        self.i_abc_avg = out.map(|o| o.i_abc_avg).unwrap_or(self.i_abc);
+    }
+}
+
+impl CoSimModel for InductionMotor {
+    const MODEL_IDENTIFIER: &'static str = md::MODEL_IDENTIFIER;
+    const GUID: &'static str = md::GUID;
+    const VARIABLES: &'static [fmi_export::Variable] = md::VARIABLES;
+    const LOG_CATEGORIES: &'static [&'static str] = md::LOG_CATEGORIES;
+
+    fn new() -> Self {
+        InductionMotor {
+            model: motormodel::NONLINEAR,
+            params: MotorParams::default(),
+            f_supply: 50.0,
+            slip: 0.2,
+            w_m_start: 0.0,
+            v_abc: [0.0; 3],
+            load_torque: 0.0,
+            i_abc: [0.0; 3],
+            i_abc_avg: [0.0; 3],
+            i_s: [0.0; 2],
+            i_r: [0.0; 2],
+            w_m: 0.0,
+            torque: 0.0,
+            sim: None,
+        }
+    }
+
+    fn get_real(&self, r: u32) -> f64 {
+        let e = &self.params.elec;
+        match r {
+            vr::B => self.params.b,
+            vr::J => self.params.j,
+            vr::RS => e.rs,
+            vr::RR => e.rr,
+            vr::LS => e.ls,
+            vr::LR => e.lr,
+            vr::LM => e.lm,
+            vr::F_SUPPLY => self.f_supply,
+            vr::SLIP => self.slip,
+            vr::W_M_START => self.w_m_start,
+            vr::V_A => self.v_abc[0],
+            vr::V_B => self.v_abc[1],
+            vr::V_C => self.v_abc[2],
+            vr::LOAD_TORQUE => self.load_torque,
+            vr::I_A => self.i_abc[0],
+            vr::I_B => self.i_abc[1],
+            vr::I_C => self.i_abc[2],
+            vr::I_A_AVG => self.i_abc_avg[0],
+            vr::I_B_AVG => self.i_abc_avg[1],
+            vr::I_C_AVG => self.i_abc_avg[2],
+            vr::I_SD => self.i_s[0],
+            vr::I_SQ => self.i_s[1],
+            vr::I_RD => self.i_r[0],
+            vr::I_RQ => self.i_r[1],
+            vr::W_M => self.w_m,
+            vr::TORQUE => self.torque,
+            vr::SLIP_ACTUAL => self.slip_actual(),
+            _ => f64::NAN,
+        }
+    }
+
+    fn set_real(&mut self, r: u32, x: f64) {
+        let e = &mut self.params.elec;
+        match r {
+            vr::B => self.params.b = x,
+            vr::J => self.params.j = x,
+            vr::RS => e.rs = x,
+            vr::RR => e.rr = x,
+            vr::LS => e.ls = x,
+            vr::LR => e.lr = x,
+            vr::LM => e.lm = x,
+            vr::F_SUPPLY => self.f_supply = x,
+            vr::SLIP => self.slip = x,
+            vr::W_M_START => self.w_m_start = x,
+            vr::V_A => self.v_abc[0] = x,
+            vr::V_B => self.v_abc[1] = x,
+            vr::V_C => self.v_abc[2] = x,
+            vr::LOAD_TORQUE => self.load_torque = x,
+            vr::I_A => self.i_abc[0] = x,
+            vr::I_B => self.i_abc[1] = x,
+            vr::I_C => self.i_abc[2] = x,
+            vr::I_A_AVG => self.i_abc_avg[0] = x,
+            vr::I_B_AVG => self.i_abc_avg[1] = x,
+            vr::I_C_AVG => self.i_abc_avg[2] = x,
+            vr::I_SD => self.i_s[0] = x,
+            vr::I_SQ => self.i_s[1] = x,
+            vr::I_RD => self.i_r[0] = x,
+            vr::I_RQ => self.i_r[1] = x,
+            vr::W_M => self.w_m = x,
+            vr::TORQUE => self.torque = x,
+            _ => {} // slip_actual is derived from w_m
+        }
+    }
+
+    fn get_integer(&self, r: u32) -> i32 {
+        match r {
+            vr::MODEL => self.model,
+            vr::P => self.params.poles,
+            _ => 0,
+        }
+    }
+
+    fn set_integer(&mut self, r: u32, x: i32) {
+        match r {
+            vr::MODEL => self.model = x,
+            vr::P => self.params.poles = x,
+            _ => {}
+        }
+    }
+
+    fn calculate(&mut self, ctx: &Context) -> Result<(), String> {
+        self.params.validate()?;
+        if !(self.f_supply > 0.0) {
+            return Err(format!("f_supply: must be > 0, got {}", self.f_supply));
+        }
+        self.sim = Some(match self.model {
+            motormodel::NONLINEAR => Sim::Nonlinear(NonlinearMotor::new(&self.params, self.w_m_start)),
+            motormodel::LINEARIZED => {
+                validate_slip(self.slip)?;
+                Sim::Linearized(LinearizedMotor::new(&self.params, self.slip))
+            }
+            m => return Err(format!("model: must be 1 (nonlinear) or 2 (linearized), got {m}")),
+        });
+        self.update_outputs(None);
+        ctx.info(&format!("{} motor ready", if self.model == motormodel::NONLINEAR { "nonlinear" } else { "linearized" }));
+        Ok(())
+    }
+
+    fn do_step(&mut self, _ctx: &Context, _t: f64, h: f64) -> Result<(), String> {
+        let out = match &mut self.sim {
+            Some(Sim::Nonlinear(m)) => m.step(self.v_abc, self.load_torque, h),
+            Some(Sim::Linearized(m)) => m.step(self.v_abc, h),
+            None => return Err("not initialized".into()),
+        };
+        self.update_outputs(Some(out));
+        if self.i_abc.iter().chain(&self.i_abc_avg).any(|x| !x.is_finite()) || !self.w_m.is_finite() {
+            return Err("the motor state became non-finite".into());
+        }
+        Ok(())
+    }
+
+    fn save_state(&self, w: &mut StateWriter) {
+        match &self.sim {
+            None => w.i32(0),
+            Some(Sim::Nonlinear(m)) => {
+                w.i32(1);
+                w.f64s(&m.state());
+            }
+            Some(Sim::Linearized(m)) => {
+                w.i32(2);
+                w.f64s(m.state().as_flattened());
+            }
+        }
+    }
+
+    fn load_state(&mut self, r: &mut StateReader) -> Result<(), String> {
+        let kind = r.i32()?;
+        let s = if kind == 0 { Vec::new() } else { r.f64s()? };
+        self.sim = match (kind, s.len()) {
+            (0, _) => None,
+            (1, 5) => {
+                let mut m = NonlinearMotor::new(&self.params, self.w_m_start);
+                m.set_state(s.try_into().unwrap());
+                Some(Sim::Nonlinear(m))
+            }
+            (2, 6) => {
+                let mut m = LinearizedMotor::new(&self.params, self.slip);
+                m.set_state([[s[0], s[1]], [s[2], s[3]], [s[4], s[5]]]);
+                Some(Sim::Linearized(m))
+            }
+            _ => return Err("FMU state corrupt: motor state".into()),
+        };
+        Ok(())
+    }
+}
