@@ -1,0 +1,105 @@
+//! The InductionMotor through its C ABI, loaded from the release `.so` with dlopen.
+
+use fmi_import::{Library, ERROR, OK};
+use fmu_motor::fmu::{vr, GUID};
+
+fn library() -> Library {
+    Library::load(&fmi_import::release_library("fmu_motor")).unwrap()
+}
+
+fn balanced(t: f64, amplitude: f64) -> [f64; 3] {
+    let w = 2.0 * std::f64::consts::PI * 50.0;
+    let tau = 2.0 * std::f64::consts::PI / 3.0;
+    [amplitude * (w * t).cos(), amplitude * (w * t - tau).cos(), amplitude * (w * t + tau).cos()]
+}
+
+const PHASES: [u32; 3] = [vr::V_A, vr::V_B, vr::V_C];
+const CURRENTS: [u32; 4] = [vr::I_A, vr::I_A_AVG, vr::I_SD, vr::W_M];
+
+#[test]
+fn wrong_guid_is_refused_with_a_log() {
+    let lib = library();
+    let (inst, log) = lib.instantiate("m", "{not-the-guid}", false);
+    assert!(inst.is_none());
+    assert!(log.lock().unwrap().iter().any(|e| e.status == ERROR && e.message.contains("GUID")));
+}
+
+#[test]
+fn two_instances_are_independent_and_states_move_between_them() {
+    let lib = library();
+    let (a, _) = lib.instantiate("a", GUID, false);
+    let (b, _) = lib.instantiate("b", GUID, false);
+    let (a, b) = (a.unwrap(), b.unwrap());
+    a.initialize();
+    b.initialize();
+    let h = 1e-5;
+    let mut t = 0.0;
+    for _ in 0..2000 {
+        assert_eq!(a.set_real(&PHASES, &balanced(t, 320.0)), OK);
+        assert_eq!(b.set_real(&PHASES, &balanced(t, 100.0)), OK);
+        assert_eq!(a.do_step(t, h), OK);
+        assert_eq!(b.do_step(t, h), OK);
+        t += h;
+    }
+    let ia = a.real(vr::I_A);
+    assert!(ia.abs() > 0.0 && (ia - b.real(vr::I_A)).abs() > 1e-3, "instances must not share state");
+
+    // Serialize a's state, restore it into b, and continue both: bit-identical.
+    let s = a.get_state().unwrap();
+    let bytes = a.serialize(&s).unwrap();
+    a.free_state(s);
+    let restored = b.deserialize(&bytes).unwrap();
+    assert_eq!(b.set_state(&restored), OK);
+    b.free_state(restored);
+    for _ in 0..500 {
+        let v = balanced(t, 320.0);
+        a.set_real(&PHASES, &v);
+        b.set_real(&PHASES, &v);
+        assert_eq!(a.do_step(t, h), OK);
+        assert_eq!(b.do_step(t, h), OK);
+        t += h;
+    }
+    let (ya, yb) = (a.get_real(&CURRENTS).unwrap(), b.get_real(&CURRENTS).unwrap());
+    for (x, y) in ya.iter().zip(&yb) {
+        assert_eq!(x.to_bits(), y.to_bits());
+    }
+}
+
+#[test]
+fn unphysical_parameters_are_refused_naming_the_parameter() {
+    let lib = library();
+    let reals: [(&str, u32, f64); 9] = [
+        ("Lm", vr::LM, 0.46),
+        ("Rs", vr::RS, 0.0),
+        ("Rr", vr::RR, -1.0),
+        ("Ls", vr::LS, 0.0),
+        ("Lr", vr::LR, -0.1),
+        ("J", vr::J, 0.0),
+        ("B", vr::B, -0.01),
+        ("slip", vr::SLIP, 0.0),
+        ("f_supply", vr::F_SUPPLY, 0.0),
+    ];
+    for (name, r, value) in reals {
+        let (inst, log) = lib.instantiate("m", GUID, false);
+        let inst = inst.unwrap();
+        assert_eq!(inst.set_integer(&[vr::MODEL], &[2]), OK); // linearized, so slip is checked
+        assert_eq!(inst.set_real(&[r], &[value]), OK);
+        assert_eq!(inst.setup(0.0), OK);
+        assert_eq!(inst.enter_init(), OK);
+        assert_eq!(inst.exit_init(), ERROR, "{name} = {value} must be refused");
+        let log = log.lock().unwrap();
+        assert!(log.iter().any(|e| e.status == ERROR && e.message.contains(&format!("{name}:"))), "{name}: {log:?}");
+    }
+    for poles in [3, 0, -2] {
+        let (inst, log) = lib.instantiate("m", GUID, false);
+        let inst = inst.unwrap();
+        inst.set_integer(&[vr::P], &[poles]);
+        inst.enter_init();
+        assert_eq!(inst.exit_init(), ERROR);
+        assert!(log.lock().unwrap().iter().any(|e| e.message.contains("P:")));
+    }
+    let (inst, log) = lib.instantiate("m", GUID, false);
+    let inst = inst.unwrap();
+    assert_eq!(inst.set_real(&[vr::RS], &[f64::NAN]), ERROR);
+    assert!(log.lock().unwrap().iter().any(|e| e.message.contains("Rs: must be finite")));
+}
