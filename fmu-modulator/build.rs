@@ -1,6 +1,7 @@
-//! Links a static, serial OpenBLAS (with LAPACK) for Clarabel's PSD cone, so the FMU's `.so`
+//! Generates the variable table from the model description, and links a static, serial OpenBLAS (with LAPACK) for Clarabel's PSD cone, so the FMU's `.so`
 //! depends on nothing but glibc and libgcc_s (SPEC §2).
 fn main() {
+    fmi_build::build_script("../modelDescription/DeltaSigmaModulator.xml");
     println!("cargo:rerun-if-changed=build.rs");
     let openblas = "/usr/lib/x86_64-linux-gnu/openblas-serial";
     let gcc = "/usr/lib/gcc/x86_64-linux-gnu/12";

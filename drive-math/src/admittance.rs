@@ -98,6 +98,13 @@ pub fn bilinear(ct: &Rational, fs: f64) -> Rational {
     Rational { num, den }
 }
 
+/// Frequency response of a continuous-time rational function (descending powers of s) at s = jω.
+pub fn eval_s(r: &Rational, w: f64) -> nalgebra::Complex<f64> {
+    let s = nalgebra::Complex::new(0.0, w);
+    let horner = |c: &[f64]| c.iter().fold(nalgebra::Complex::new(0.0, 0.0), |acc, &x| acc * s + x);
+    horner(&r.num) / horner(&r.den)
+}
+
 /// Product of two polynomials given by their coefficient vectors (same ordering convention).
 pub fn poly_mul(a: &[f64], b: &[f64]) -> Vec<f64> {
     let mut out = vec![0.0; a.len() + b.len() - 1];
@@ -113,29 +120,13 @@ pub fn poly_mul(a: &[f64], b: &[f64]) -> Vec<f64> {
 mod tests {
     use super::*;
 
-    fn eval_s(r: &Rational, w: f64) -> (f64, f64) {
-        // Horner in complex arithmetic at s = jw.
-        let horner = |c: &[f64]| {
-            let (mut re, mut im) = (0.0, 0.0);
-            for &x in c {
-                let (nre, nim) = (re * 0.0 - im * w, re * w + im * 0.0);
-                re = nre + x;
-                im = nim;
-            }
-            (re, im)
-        };
-        let (nr, ni) = horner(&r.num);
-        let (dr, di) = horner(&r.den);
-        let d = dr * dr + di * di;
-        ((nr * dr + ni * di) / d, (ni * dr - nr * di) / d)
-    }
-
     #[test]
     fn admittance_matches_eq2_at_a_frequency() {
         let p = ElectricalParams::default();
         let slip = 0.2;
         let w = 2.0 * std::f64::consts::PI * 50.0;
-        let (re, im) = eval_s(&admittance(&p, slip), w);
+        let y = eval_s(&admittance(&p, slip), w);
+        let (re, im) = (y.re, y.im);
         // Eq. (2) written out directly.
         let d = p.leakage();
         let num = (p.rr / (p.ls * p.lr), slip / p.ls * w);

@@ -1,1 +1,13 @@
-//! DeltaSigmaModulator FMU.
+//! DeltaSigmaModulator FMU. Pure DSP: [`tf`] (transfer-function helpers), [`delsig`]
+//! (DELSIG's synthesizeNTF), [`fir`] (the motor-aware FIR NTF by SDP), [`noise`] (exact noise
+//! gain, peak gain, SNR prediction), [`design`] (the NTF the FMU reports), [`modulator`] (the
+//! error-feedback loop). The FMI model is [`fmu`]; the C ABI comes from `fmi-export`.
+pub mod delsig;
+pub mod design;
+pub mod fir;
+pub mod fmu;
+pub mod modulator;
+pub mod noise;
+pub mod tf;
+
+fmi_export::export_fmi2!(crate::fmu::DeltaSigmaModulator);

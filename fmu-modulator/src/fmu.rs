@@ -1,0 +1,390 @@
+//! The DeltaSigmaModulator as an FMI co-simulation model (SPEC §3): the NTF is designed in
+//! `calculate` (at initialization), the modulator runs the ticks of each communication step.
+
+use crate::design::{impulse_l1_norm, Ntf};
+use crate::modulator::Modulator;
+use crate::{delsig, fir, noise};
+use drive_math::{admittance, bilinear, ElectricalParams};
+use fmi_export::{CoSimModel, Context, StateReader, StateWriter};
+
+mod md {
+    include!(concat!(env!("OUT_DIR"), "/model_description.rs"));
+}
+pub use md::{ntfdesign, vr, GUID, MODEL_IDENTIFIER, VARIABLES};
+
+const MOTOR_NAMES: [&str; 5] = ["motor_Rs", "motor_Rr", "motor_Ls", "motor_Lr", "motor_Lm"];
+/// Largest number of quantizer levels (beyond it a ΔΣ modulator is pointless).
+const MAX_LEVELS: i32 = 1 << 20;
+/// A tick at t_start + k/fs belongs to a step [t, t+h) when it is before t + h by more than
+/// this fraction of a clock period: masters accumulate `t += h` with rounding errors.
+const TICK_TOLERANCE: f64 = 1e-6;
+
+#[derive(Clone, Debug, PartialEq)]
+struct DesignInputs {
+    design: i32,
+    fs: f64,
+    order: i32,
+    osr: f64,
+    opt: i32,
+    h_inf: f64,
+    fir_order: i32,
+    design_slip: f64,
+    motor: [f64; 5],
+    custom: String,
+}
+
+pub struct DeltaSigmaModulator {
+    // parameters
+    fs: f64,
+    v_full_scale: f64,
+    levels: i32,
+    design: DesignInputs,
+    dither: f64,
+    seed: i32,
+    eval_slip: f64,
+    eval_amplitude: f64,
+    eval_frequency: f64,
+    // calculated parameters
+    ntf_json: String,
+    ntf_peak_gain: f64,
+    noise_gain: f64,
+    predicted_snr_db: f64,
+    // input and outputs
+    v_ref: f64,
+    v_out: f64,
+    v_out_avg: f64,
+    y_peak: f64,
+    overload: bool,
+    // internal
+    ntf: Option<(DesignInputs, Ntf)>,
+    modulator: Option<Modulator>,
+    y_bound: f64,
+    next_tick: u64,
+}
+
+fn motor_params(m: &[f64; 5]) -> ElectricalParams {
+    ElectricalParams { rs: m[0], rr: m[1], ls: m[2], lr: m[3], lm: m[4] }
+}
+
+fn check_slip(name: &str, s: f64) -> Result<(), String> {
+    if s > 0.0 && s <= 1.0 {
+        Ok(())
+    } else {
+        Err(format!("{name}: must be in (0, 1], got {s}"))
+    }
+}
+
+/// The NTF for the design parameters (pure; errors name the parameter).
+fn design_ntf(d: &DesignInputs) -> Result<Ntf, String> {
+    match d.design {
+        ntfdesign::DELSIG => {
+            if d.order < 1 {
+                return Err(format!("order: must be >= 1, got {}", d.order));
+            }
+            let zpk = delsig::synthesize_ntf(d.order as usize, d.osr, d.opt, d.h_inf, 0.0)?;
+            Ok(Ntf::from_zpk(&zpk))
+        }
+        ntfdesign::MOTOR_FIR => {
+            if d.fir_order < 1 {
+                return Err(format!("fir_order: must be >= 1, got {}", d.fir_order));
+            }
+            check_slip("design_slip", d.design_slip)?;
+            let motor = motor_params(&d.motor);
+            motor.validate(MOTOR_NAMES)?;
+            let weight = bilinear(&admittance(&motor, d.design_slip), d.fs);
+            Ok(Ntf::from_fir(fir::synthesize_motor_fir(&weight, d.fir_order as usize, d.h_inf)?))
+        }
+        ntfdesign::CUSTOM => Ntf::parse_custom(&d.custom).map_err(|e| format!("ntf_custom: {e}")),
+        other => Err(format!("ntf_design: must be 1 (delsig), 2 (motor_fir) or 3 (custom), got {other}")),
+    }
+}
+
+impl DeltaSigmaModulator {
+    fn quantizer_step(&self) -> f64 {
+        2.0 * self.v_full_scale / (self.levels - 1) as f64
+    }
+
+    /// Linear-model prediction of the motor current SNR (SPEC §3).
+    fn predict(&mut self, ntf: &Ntf) -> Result<(), String> {
+        check_slip("eval_slip", self.eval_slip)?;
+        if !(self.eval_frequency >= 0.0 && self.eval_frequency < self.fs / 2.0) {
+            return Err(format!("eval_frequency: must be in [0, fs/2), got {}", self.eval_frequency));
+        }
+        let motor = motor_params(&self.design.motor);
+        motor.validate(MOTOR_NAMES)?;
+        let y = admittance(&motor, self.eval_slip);
+        let g = noise::noise_gain(&ntf.b, &ntf.a, &bilinear(&y, self.fs));
+        let w = 2.0 * std::f64::consts::PI * self.eval_frequency;
+        let y_abs = drive_math::eval_s(&y, w).norm();
+        self.noise_gain = g;
+        self.predicted_snr_db = noise::predicted_snr_db(self.eval_amplitude, y_abs, self.quantizer_step(), g);
+        Ok(())
+    }
+}
+
+impl CoSimModel for DeltaSigmaModulator {
+    const MODEL_IDENTIFIER: &'static str = md::MODEL_IDENTIFIER;
+    const GUID: &'static str = md::GUID;
+    const VARIABLES: &'static [fmi_export::Variable] = md::VARIABLES;
+    const LOG_CATEGORIES: &'static [&'static str] = md::LOG_CATEGORIES;
+
+    fn new() -> Self {
+        DeltaSigmaModulator {
+            fs: 0.0,
+            v_full_scale: 0.0,
+            levels: 2,
+            design: DesignInputs {
+                design: ntfdesign::DELSIG,
+                fs: 0.0,
+                order: 0,
+                osr: 0.0,
+                opt: 0,
+                h_inf: 0.0,
+                fir_order: 0,
+                design_slip: 0.0,
+                motor: [0.0; 5],
+                custom: String::new(),
+            },
+            dither: 0.0,
+            seed: 0,
+            eval_slip: 0.0,
+            eval_amplitude: 0.0,
+            eval_frequency: 0.0,
+            ntf_json: String::new(),
+            ntf_peak_gain: 0.0,
+            noise_gain: 0.0,
+            predicted_snr_db: 0.0,
+            v_ref: 0.0,
+            v_out: 0.0,
+            v_out_avg: 0.0,
+            y_peak: 0.0,
+            overload: false,
+            ntf: None,
+            modulator: None,
+            y_bound: 0.0,
+            next_tick: 0,
+        }
+    }
+
+    fn get_real(&self, r: u32) -> f64 {
+        let d = &self.design;
+        match r {
+            vr::FS => self.fs,
+            vr::V_FULL_SCALE => self.v_full_scale,
+            vr::OSR => d.osr,
+            vr::H_INF => d.h_inf,
+            vr::DESIGN_SLIP => d.design_slip,
+            vr::MOTOR_RS => d.motor[0],
+            vr::MOTOR_RR => d.motor[1],
+            vr::MOTOR_LS => d.motor[2],
+            vr::MOTOR_LR => d.motor[3],
+            vr::MOTOR_LM => d.motor[4],
+            vr::DITHER => self.dither,
+            vr::EVAL_SLIP => self.eval_slip,
+            vr::EVAL_AMPLITUDE => self.eval_amplitude,
+            vr::EVAL_FREQUENCY => self.eval_frequency,
+            vr::NTF_PEAK_GAIN => self.ntf_peak_gain,
+            vr::NOISE_GAIN => self.noise_gain,
+            vr::PREDICTED_SNR_DB => self.predicted_snr_db,
+            vr::PREDICTED_SNR_PAPER_DB => self.predicted_snr_db + 10.0 * 2f64.log10(),
+            vr::V_REF => self.v_ref,
+            vr::V_OUT => self.v_out,
+            vr::V_OUT_AVG => self.v_out_avg,
+            vr::Y_PEAK => self.y_peak,
+            _ => f64::NAN,
+        }
+    }
+
+    fn set_real(&mut self, r: u32, x: f64) {
+        let d = &mut self.design;
+        match r {
+            vr::FS => {
+                self.fs = x;
+                d.fs = x;
+            }
+            vr::V_FULL_SCALE => self.v_full_scale = x,
+            vr::OSR => d.osr = x,
+            vr::H_INF => d.h_inf = x,
+            vr::DESIGN_SLIP => d.design_slip = x,
+            vr::MOTOR_RS => d.motor[0] = x,
+            vr::MOTOR_RR => d.motor[1] = x,
+            vr::MOTOR_LS => d.motor[2] = x,
+            vr::MOTOR_LR => d.motor[3] = x,
+            vr::MOTOR_LM => d.motor[4] = x,
+            vr::DITHER => self.dither = x,
+            vr::EVAL_SLIP => self.eval_slip = x,
+            vr::EVAL_AMPLITUDE => self.eval_amplitude = x,
+            vr::EVAL_FREQUENCY => self.eval_frequency = x,
+            vr::NTF_PEAK_GAIN => self.ntf_peak_gain = x,
+            vr::NOISE_GAIN => self.noise_gain = x,
+            vr::PREDICTED_SNR_DB => self.predicted_snr_db = x,
+            vr::V_REF => self.v_ref = x,
+            vr::V_OUT => self.v_out = x,
+            vr::V_OUT_AVG => self.v_out_avg = x,
+            vr::Y_PEAK => self.y_peak = x,
+            _ => {} // predicted_snr_paper_db is derived
+        }
+    }
+
+    fn get_integer(&self, r: u32) -> i32 {
+        match r {
+            vr::QUANTIZER_LEVELS => self.levels,
+            vr::NTF_DESIGN => self.design.design,
+            vr::ORDER => self.design.order,
+            vr::OPT => self.design.opt,
+            vr::FIR_ORDER => self.design.fir_order,
+            vr::SEED => self.seed,
+            _ => 0,
+        }
+    }
+
+    fn set_integer(&mut self, r: u32, x: i32) {
+        match r {
+            vr::QUANTIZER_LEVELS => self.levels = x,
+            vr::NTF_DESIGN => self.design.design = x,
+            vr::ORDER => self.design.order = x,
+            vr::OPT => self.design.opt = x,
+            vr::FIR_ORDER => self.design.fir_order = x,
+            vr::SEED => self.seed = x,
+            _ => {}
+        }
+    }
+
+    fn get_boolean(&self, r: u32) -> bool {
+        r == vr::OVERLOAD && self.overload
+    }
+
+    fn set_boolean(&mut self, r: u32, x: bool) {
+        if r == vr::OVERLOAD {
+            self.overload = x;
+        }
+    }
+
+    fn get_string(&self, r: u32) -> String {
+        match r {
+            vr::NTF_CUSTOM => self.design.custom.clone(),
+            vr::NTF => self.ntf_json.clone(),
+            _ => String::new(),
+        }
+    }
+
+    fn set_string(&mut self, r: u32, x: &str) {
+        match r {
+            vr::NTF_CUSTOM => self.design.custom = x.to_owned(),
+            vr::NTF => self.ntf_json = x.to_owned(),
+            _ => {}
+        }
+    }
+
+    fn calculate(&mut self, ctx: &Context) -> Result<(), String> {
+        if !(self.fs > 0.0) {
+            return Err(format!("fs: must be > 0, got {}", self.fs));
+        }
+        if !(self.v_full_scale > 0.0) {
+            return Err(format!("v_full_scale: must be > 0, got {}", self.v_full_scale));
+        }
+        if !(2..=MAX_LEVELS).contains(&self.levels) {
+            return Err(format!("quantizer_levels: must be in 2..={MAX_LEVELS}, got {}", self.levels));
+        }
+        // The design is the expensive part: redo it only when its inputs changed.
+        let ntf = match &self.ntf {
+            Some((inputs, ntf)) if *inputs == self.design => ntf.clone(),
+            _ => {
+                let ntf = design_ntf(&self.design)?;
+                self.ntf = Some((self.design.clone(), ntf.clone()));
+                ntf
+            }
+        };
+        self.ntf_peak_gain = noise::peak_gain(&ntf.b, &ntf.a).0;
+        self.predict(&ntf)?;
+        self.ntf_json = ntf.to_json();
+        let levels = self.levels as u32;
+        self.modulator = Some(Modulator::new(&ntf.b, &ntf.a, levels, self.dither, self.seed)?);
+        // If every quantization error stayed within ±1 (no overload), |y| ≤ |u| + ‖h‖₁ − 1
+        // with |u| ≤ L − 1; beyond (L − 1) + ‖h‖₁ the loop has left its stable regime.
+        self.y_bound = (levels - 1) as f64 + impulse_l1_norm(&ntf.b, &ntf.a);
+        self.v_out = 0.0;
+        self.v_out_avg = 0.0;
+        self.y_peak = 0.0;
+        self.overload = false;
+        self.next_tick = 0;
+        ctx.info(&format!(
+            "NTF {}: peak gain {:.6}, noise gain {:.6e}, predicted SNR {:.3} dB",
+            self.ntf_json, self.ntf_peak_gain, self.noise_gain, self.predicted_snr_db
+        ));
+        Ok(())
+    }
+
+    fn do_step(&mut self, ctx: &Context, t: f64, h: f64) -> Result<(), String> {
+        let Some(m) = self.modulator.as_mut() else { return Err("not initialized".into()) };
+        // Ticks k with t_start + k/fs in [t, t + h), identified with a tolerance.
+        let x = (t + h - ctx.start_time) * self.fs;
+        let nearest = x.round();
+        let end = if (x - nearest).abs() < TICK_TOLERANCE { nearest } else { x.ceil() };
+        let end = end.max(0.0) as u64;
+        let scale = (self.levels - 1) as f64;
+        let u = self.v_ref / self.v_full_scale * scale;
+        let (mut sum, mut ticks) = (0.0, 0u64);
+        let mut q = self.v_out / self.v_full_scale * scale;
+        let mut y_peak = self.y_peak;
+        while self.next_tick < end {
+            let (qk, y) = m.tick(u);
+            q = qk;
+            sum += q;
+            ticks += 1;
+            self.next_tick += 1;
+            let ya = y.abs();
+            if ya > y_peak {
+                y_peak = ya;
+            }
+            if ya > self.y_bound {
+                // Documented recovery: restart the loop filter from rest, as ΔΣ hardware does
+                // on overload, so the state never diverges.
+                m.reset();
+                if !self.overload {
+                    self.overload = true;
+                    ctx.warning(&format!(
+                        "overload at t = {}: |y| = {ya:.3} exceeds the stability bound {:.3} (v_ref = {} V); the loop filter is reset on each overload",
+                        ctx.start_time + (self.next_tick - 1) as f64 / self.fs,
+                        self.y_bound,
+                        self.v_ref
+                    ));
+                }
+            }
+        }
+        self.y_peak = y_peak;
+        self.v_out = q * self.v_full_scale / scale;
+        self.v_out_avg = if ticks > 0 { sum / ticks as f64 * self.v_full_scale / scale } else { self.v_out };
+        Ok(())
+    }
+
+    fn save_state(&self, w: &mut StateWriter) {
+        w.u64(self.next_tick);
+        w.f64(self.y_bound);
+        match (&self.ntf, &self.modulator) {
+            (Some((_, ntf)), Some(m)) => {
+                w.bool(true);
+                w.f64s(&ntf.b);
+                w.f64s(&ntf.a);
+                w.f64s(&m.state());
+            }
+            _ => w.bool(false),
+        }
+    }
+
+    fn load_state(&mut self, r: &mut StateReader) -> Result<(), String> {
+        self.next_tick = r.u64()?;
+        self.y_bound = r.f64()?;
+        if r.bool()? {
+            // The design is not redone: the saved coefficients are the design.
+            let (b, a) = (r.f64s()?, r.f64s()?);
+            let ntf = Ntf::from_ba(&b, &a).map_err(|e| format!("FMU state corrupt: {e}"))?;
+            let mut m = Modulator::new(&ntf.b, &ntf.a, self.levels.max(2) as u32, self.dither, self.seed)
+                .map_err(|e| format!("FMU state corrupt: {e}"))?;
+            m.set_state(&r.f64s()?)?;
+            self.ntf = Some((self.design.clone(), ntf));
+            self.modulator = Some(m);
+        }
+        Ok(())
+    }
+}
