@@ -16,8 +16,9 @@ const MOTOR_NAMES: [&str; 5] = ["motor_Rs", "motor_Rr", "motor_Ls", "motor_Lr", 
 /// Largest number of quantizer levels (beyond it a ΔΣ modulator is pointless).
 const MAX_LEVELS: i32 = 1 << 20;
 /// A tick at t_start + k/fs belongs to a step [t, t+h) when it is before t + h by more than
-/// this fraction of a clock period: masters accumulate `t += h` with rounding errors.
-const TICK_TOLERANCE: f64 = 1e-6;
+/// this fraction of a clock period: masters accumulate `t += h`, and after 10⁶ steps of
+/// 10 µs the sum is off by ~1e-5 of a period (seen in the C-ABI test), growing with t.
+const TICK_TOLERANCE: f64 = 1e-3;
 
 #[derive(Clone, Debug, PartialEq)]
 struct DesignInputs {
