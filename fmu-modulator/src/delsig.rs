@@ -1,0 +1,543 @@
+//! Port of DELSIG's `synthesizeNTF` (R. Schreier's Delta-Sigma Toolbox), low-pass only, the
+//! optimizer path (`synthesizeNTF1`): zeros from `ds_optzeros` (optionally optimized for
+//! minimum in-band RMS gain), poles from the secant iteration on the Butterworth-like pole
+//! parameter `x` that makes NTF(−1) = H_inf (Lee's rule). SPEC §5: Table I depends on the
+//! poles, so the pole iteration follows DELSIG step for step (start value, first step, update,
+//! tolerances, iteration limit).
+
+use crate::tf::{Zpk, C64};
+use std::f64::consts::PI;
+
+/// Highest order supported (the `ds_optzeros` tables are used up to here).
+pub const MAX_ORDER: usize = 8;
+
+/// DELSIG's secant iteration limit (`Hinf_itn_limit`).
+const HINF_ITN_LIMIT: usize = 100;
+/// DELSIG's convergence tolerance on NTF(−1) − H_inf (`ftol`).
+const FTOL: f64 = 1e-10;
+/// DELSIG's cap on alternating pole-fitting / zero-optimizing rounds (`opt_iteration`).
+const OPT_ROUNDS: usize = 5;
+/// Frequency points of DELSIG's `rmsGain` (default N).
+const RMS_POINTS: usize = 100;
+
+/// `ds_optzeros(n, opt)`: zero frequencies minimizing in-band noise, normalized to the band
+/// edge (multiply by π/OSR for radians), replicated as ±pairs, the lone zero (odd n) first.
+///
+/// opt = 1: Gauss–Legendre nodes (DELSIG's tables, including their 8-digit values for n ≥ 6);
+/// opt = 2: the variant with zeros at band centre (double DC zero for even n); opt = 0: all at
+/// DC. Returns `None` outside n = 1..=MAX_ORDER or opt = 0..=2.
+pub fn ds_optzeros(n: usize, opt: i32) -> Option<Vec<f64>> {
+    let half: Vec<f64> = match (n, opt) {
+        (1..=MAX_ORDER, 0) => vec![0.0; n.div_ceil(2)],
+        (1, 1 | 2) => vec![0.0],
+        (2, 1) => vec![(1.0f64 / 3.0).sqrt()],
+        (2, 2) => vec![0.0],
+        (3, 1 | 2) => vec![(3.0f64 / 5.0).sqrt(), 0.0],
+        (4, 1) => {
+            let d = (9.0f64 / 49.0 - 3.0 / 35.0).sqrt();
+            vec![(3.0 / 7.0 + d).sqrt(), (3.0 / 7.0 - d).sqrt()]
+        }
+        (4, 2) => vec![0.0, (5.0f64 / 7.0).sqrt()],
+        (5, 1 | 2) => {
+            let d = (25.0f64 / 81.0 - 5.0 / 21.0).sqrt();
+            vec![(5.0 / 9.0 + d).sqrt(), (5.0 / 9.0 - d).sqrt(), 0.0]
+        }
+        (6, 1) => vec![0.23862059, 0.66120988, 0.9324696],
+        (6, 2) => {
+            let d = 56.0f64.sqrt() / 33.0;
+            vec![0.0, (7.0 / 11.0 + d).sqrt(), (7.0 / 11.0 - d).sqrt()]
+        }
+        (7, 1 | 2) => vec![0.0, 0.40584371, 0.74153078, 0.94910785],
+        (8, 1) => vec![0.18343709, 0.52553345, 0.79666684, 0.96028993],
+        (8, 2) => vec![0.0, 0.50563161, 0.79017286, 0.95914731],
+        _ => return None,
+    };
+    let mut z = half;
+    z.sort_by(f64::total_cmp);
+    let mut out = Vec::with_capacity(n);
+    let mut rest = &z[..];
+    if n % 2 == 1 {
+        out.push(z[0]);
+        rest = &z[1..];
+    }
+    for &v in rest {
+        out.push(v);
+        out.push(-v);
+    }
+    Some(out)
+}
+
+/// DELSIG's `rmsGain(H, f1, f2, N)`: RMS of |H(e^{j2πf})| over N linearly spaced frequencies,
+/// both ends included.
+pub fn rms_gain(h: &Zpk, f1: f64, f2: f64, n: usize) -> f64 {
+    let n = n.max(1);
+    let s: f64 = (0..n)
+        .map(|i| {
+            let f = if n == 1 { f1 } else { f1 + (f2 - f1) * i as f64 / (n - 1) as f64 };
+            h.eval(C64::from_polar(1.0, 2.0 * PI * f)).norm_sqr()
+        })
+        .sum();
+    (s / n as f64).sqrt()
+}
+
+/// `synthesizeNTF(order, osr, opt, H_inf, f0)` for low-pass designs (f0 = 0).
+///
+/// opt: 0 zeros at z = 1; 1 optimal zeros (`ds_optzeros`); 2 optimal with zeros at band centre;
+/// 3 optimal zeros further optimized for minimum in-band RMS gain together with the poles
+/// (DELSIG's fmincon loop, here a bounded Nelder–Mead). Zeros and poles come out in `cplxpair`
+/// order (conjugate pairs by increasing real part, negative imaginary part first, then real).
+///
+/// As DELSIG: if H_inf ≥ 2^order (unreachable) all poles are set to 0, the FIR NTF
+/// (z − zᵢ)/zⁿ, whose peak gain ≤ 2^order ≤ H_inf. A pole iteration that diverges or fails to
+/// converge is an error here (DELSIG only warns, and on divergence returns poles at 0, which
+/// would exceed H_inf).
+pub fn synthesize_ntf(order: usize, osr: f64, opt: i32, h_inf: f64, f0: f64) -> Result<Zpk, String> {
+    if !(1..=MAX_ORDER).contains(&order) {
+        return Err(format!("order: must be between 1 and {MAX_ORDER}, got {order}"));
+    }
+    if !osr.is_finite() || osr <= 0.0 {
+        return Err(format!("osr: must be a finite number > 0, got {osr}"));
+    }
+    if !(0..=3).contains(&opt) {
+        return Err(format!("opt: must be 0, 1, 2 or 3, got {opt}"));
+    }
+    if !h_inf.is_finite() || h_inf <= 1.0 {
+        return Err(format!("h_inf: must be a finite number > 1, got {h_inf}"));
+    }
+    if f0 != 0.0 {
+        return Err(format!("f0: only low-pass designs (f0 = 0) are supported, got {f0}"));
+    }
+
+    let dw = PI / osr;
+    // Zero angles in radians (DELSIG: z = dw·ds_optzeros(order, 1 + rem(opt − 1, 2))).
+    let angles: Vec<f64> = if opt == 0 {
+        vec![0.0; order]
+    } else {
+        let tbl = ds_optzeros(order, 1 + (opt - 1) % 2)
+            .ok_or_else(|| format!("order: no optimal zeros for order {order}"))?;
+        tbl.iter().map(|v| v * dw).collect()
+    };
+    let mut zeros: Vec<C64> = angles.iter().map(|&t| C64::from_polar(1.0, t)).collect();
+    // Optimization variables: the positive-frequency zeros in units of the band edge.
+    let mut x0: Vec<f64> = zeros.iter().filter(|z| z.arg() > 0.0).map(|z| z.arg() * osr / PI).collect();
+
+    let mut poles;
+    let mut rounds = OPT_ROUNDS;
+    loop {
+        poles = hinf_poles(order, &zeros, h_inf)?;
+        if opt < 3 || x0.is_empty() {
+            break;
+        }
+        let obj = InBandObjective::new(&poles, osr, order);
+        let x = nelder_mead_box(|x| obj.db(x), &x0, 0.0, 1.0);
+        zeros = zeros_from_x(&x, osr, order);
+        x0 = x;
+        let ntf = Zpk { zeros: zeros.clone(), poles: poles.clone() };
+        if (ntf.eval(C64::new(-1.0, 0.0)).re - h_inf).abs() < FTOL {
+            break;
+        }
+        rounds -= 1;
+        if rounds == 0 {
+            break;
+        }
+    }
+    Ok(Zpk { zeros: cplxpair(zeros), poles: cplxpair(poles) })
+}
+
+/// DELSIG's zero vector from the optimization variables: pairs e^{±jπx/OSR}, padded with
+/// zeros at z = 1 up to the order.
+fn zeros_from_x(x: &[f64], osr: f64, order: usize) -> Vec<C64> {
+    let mut z = Vec::with_capacity(order);
+    for &xi in x {
+        let zi = C64::from_polar(1.0, PI * xi / osr);
+        z.push(zi);
+        z.push(zi.conj());
+    }
+    while z.len() < order {
+        z.push(C64::new(1.0, 0.0));
+    }
+    z
+}
+
+/// Poles from DELSIG's secant iteration on x so that Re NTF(−1) = H_inf.
+///
+/// For a given x the poles are the Butterworth-like set p = m − √(m² − 1),
+/// m = 1 − ½x^{2/n} e^{jω_k}, ω_k = (2k − 1)π/n, reflected into the unit circle. Start
+/// x = 0.3^{n−1}, first step −f/100, then secant steps; a step to x ≤ 0 divides x by 10 instead;
+/// stop when |f| < 1e-10 or |Δx| < 1e-10; x > 1e6 means H_inf is unreachable.
+fn hinf_poles(order: usize, zeros: &[C64], h_inf: f64) -> Result<Vec<C64>, String> {
+    let n = order as f64;
+    if h_inf >= 2f64.powi(order as i32) {
+        return Ok(vec![C64::new(0.0, 0.0); order]);
+    }
+    let zinf = C64::new(-1.0, 0.0);
+    let num = zeros.iter().fold(C64::new(1.0, 0.0), |acc, &z| acc * (zinf - z));
+    let mut x = 0.3f64.powi(order as i32 - 1);
+    let mut delta_x = 0.0;
+    let mut fprev = 0.0;
+    let mut p = vec![C64::new(0.0, 0.0); order];
+    let mut last_f = f64::NAN;
+    for itn in 1..=HINF_ITN_LIMIT {
+        let me2 = -0.5 * x.powf(2.0 / n);
+        for (k, pk) in p.iter_mut().enumerate() {
+            let w = (2.0 * (k + 1) as f64 - 1.0) * PI / n;
+            let mb2 = C64::new(1.0, 0.0) + C64::from_polar(me2, w);
+            let mut q = mb2 - (mb2 * mb2 - 1.0).sqrt();
+            if q.norm() > 1.0 {
+                q = q.inv();
+            }
+            *pk = q;
+        }
+        let den = p.iter().fold(C64::new(1.0, 0.0), |acc, &q| acc * (zinf - q));
+        let f = (num / den).re - h_inf;
+        last_f = f;
+        delta_x = if itn == 1 { -f / 100.0 } else { -f * delta_x / (f - fprev) };
+        let xplus = x + delta_x;
+        x = if xplus > 0.0 { xplus } else { x * 0.1 };
+        fprev = f;
+        if f.abs() < FTOL || delta_x.abs() < 1e-10 {
+            return Ok(p);
+        }
+        if x > 1e6 {
+            // DELSIG sets the poles to 0 here with a warning; that FIR NTF has
+            // |NTF(−1)| = 2^n > H_inf, so it would silently break the bound.
+            return Err(format!("h_inf: unable to achieve H_inf = {h_inf} (pole parameter diverged)"));
+        }
+        if !x.is_finite() {
+            break;
+        }
+    }
+    if last_f.abs() < 1e-6 * h_inf {
+        // DELSIG warns "iteration limit exceeded" and keeps the poles; so do we when the
+        // residual is negligible.
+        return Ok(p);
+    }
+    Err(format!(
+        "h_inf: pole iteration for H_inf = {h_inf} did not converge in {HINF_ITN_LIMIT} steps (residual {last_f:e})"
+    ))
+}
+
+/// DELSIG's `ds_synNTFobj1` for f0 = 0: 20·log10 rmsGain(NTF, 0, 0.5/OSR) as a function of the
+/// optimized zero positions x (band-edge units), poles fixed.
+///
+/// The pole factor 1/|A(e^{jω})|² is precomputed on the 100-point grid; each zero pair at
+/// angle θ contributes |e^{jω} − e^{jθ}|²|e^{jω} − e^{−jθ}|² = 16 sin²((ω+θ)/2) sin²((ω−θ)/2),
+/// the cancellation-free form of 4(cos ω − cos θ)² (ω, θ ~ 1e-3 here).
+struct InBandObjective {
+    w: Vec<f64>,
+    base: Vec<f64>,
+    osr: f64,
+}
+
+impl InBandObjective {
+    fn new(poles: &[C64], osr: f64, order: usize) -> Self {
+        let (w, base): (Vec<f64>, Vec<f64>) = (0..RMS_POINTS)
+            .map(|i| {
+                let w = PI / osr * i as f64 / (RMS_POINTS - 1) as f64;
+                let z = C64::from_polar(1.0, w);
+                let den = poles.iter().fold(1.0, |acc, &p| acc * (z - p).norm_sqr());
+                (w, 1.0 / den)
+            })
+            .unzip();
+        let mut obj = InBandObjective { w, base, osr };
+        // Odd order: the lone zero stays at z = 1, |e^{jω} − 1|² = 4 sin²(ω/2).
+        if order % 2 == 1 {
+            for (b, &w) in obj.base.iter_mut().zip(&obj.w) {
+                *b *= 4.0 * (0.5 * w).sin().powi(2);
+            }
+        }
+        obj
+    }
+
+    fn db(&self, x: &[f64]) -> f64 {
+        let thetas: Vec<f64> = x.iter().map(|&xi| PI * xi / self.osr).collect();
+        let s: f64 = self
+            .w
+            .iter()
+            .zip(&self.base)
+            .map(|(&w, &b)| {
+                thetas.iter().fold(b, |acc, &t| {
+                    let s1 = (0.5 * (w + t)).sin();
+                    let s2 = (0.5 * (w - t)).sin();
+                    acc * 16.0 * (s1 * s2).powi(2)
+                })
+            })
+            .sum();
+        10.0 * (s / RMS_POINTS as f64).log10()
+    }
+}
+
+/// Nelder–Mead restricted to the box [lo, hi]ⁿ by projecting every trial point (the bounds of
+/// DELSIG's fmincon call). Bounded iteration count; small problems only (n ≤ 4 here).
+fn nelder_mead_box(f: impl Fn(&[f64]) -> f64, x0: &[f64], lo: f64, hi: f64) -> Vec<f64> {
+    let n = x0.len();
+    let clamp = |v: Vec<f64>| v.into_iter().map(|t| t.clamp(lo, hi)).collect::<Vec<f64>>();
+    let mut simplex: Vec<Vec<f64>> = vec![clamp(x0.to_vec())];
+    for i in 0..n {
+        let mut v = x0.to_vec();
+        let step = 0.05;
+        v[i] = if v[i] + step <= hi { v[i] + step } else { v[i] - step };
+        simplex.push(clamp(v));
+    }
+    let mut fv: Vec<f64> = simplex.iter().map(|v| f(v)).collect();
+    let combo = |a: &[f64], b: &[f64], t: f64| -> Vec<f64> {
+        // a + t (b − a), projected
+        clamp(a.iter().zip(b).map(|(&ai, &bi)| ai + t * (bi - ai)).collect())
+    };
+    for _ in 0..4000 {
+        let mut idx: Vec<usize> = (0..=n).collect();
+        idx.sort_by(|&i, &j| fv[i].total_cmp(&fv[j]));
+        simplex = idx.iter().map(|&i| simplex[i].clone()).collect();
+        fv = idx.iter().map(|&i| fv[i]).collect();
+        let size = simplex[1..]
+            .iter()
+            .flat_map(|v| v.iter().zip(&simplex[0]).map(|(a, b)| (a - b).abs()))
+            .fold(0.0f64, f64::max);
+        if size < 1e-11 && (fv[n] - fv[0]).abs() < 1e-12 {
+            break;
+        }
+        let centroid: Vec<f64> =
+            (0..n).map(|k| simplex[..n].iter().map(|v| v[k]).sum::<f64>() / n as f64).collect();
+        let worst = simplex[n].clone();
+        let xr = combo(&centroid, &worst, -1.0);
+        let fr = f(&xr);
+        if fr < fv[0] {
+            let xe = combo(&centroid, &worst, -2.0);
+            let fe = f(&xe);
+            if fe < fr {
+                simplex[n] = xe;
+                fv[n] = fe;
+            } else {
+                simplex[n] = xr;
+                fv[n] = fr;
+            }
+        } else if fr < fv[n - 1] {
+            simplex[n] = xr;
+            fv[n] = fr;
+        } else {
+            let (xc, fc) = if fr < fv[n] {
+                let xc = combo(&centroid, &worst, -0.5);
+                let fc = f(&xc);
+                (xc, fc)
+            } else {
+                let xc = combo(&centroid, &worst, 0.5);
+                let fc = f(&xc);
+                (xc, fc)
+            };
+            if fc < fv[n].min(fr) {
+                simplex[n] = xc;
+                fv[n] = fc;
+            } else {
+                let best = simplex[0].clone();
+                for i in 1..=n {
+                    simplex[i] = combo(&best, &simplex[i], 0.5);
+                    fv[i] = f(&simplex[i]);
+                }
+            }
+        }
+    }
+    let best = (0..=n).min_by(|&i, &j| fv[i].total_cmp(&fv[j])).unwrap_or(0);
+    simplex.swap_remove(best)
+}
+
+/// MATLAB `cplxpair` order: complex pairs by increasing real part (negative imaginary part
+/// first), then real values increasing; imaginary parts below 100·eps·|z| are zeroed.
+fn cplxpair(mut v: Vec<C64>) -> Vec<C64> {
+    for z in v.iter_mut() {
+        if z.im.abs() <= 100.0 * f64::EPSILON * z.norm() {
+            z.im = 0.0;
+        }
+    }
+    let (mut cplx, mut real): (Vec<C64>, Vec<C64>) = v.into_iter().partition(|z| z.im != 0.0);
+    real.sort_by(|a, b| a.re.total_cmp(&b.re));
+    // Keep only the negative-imaginary member as the sort key, then emit (z̄, z).
+    let mut neg: Vec<C64> = cplx.iter().filter(|z| z.im < 0.0).copied().collect();
+    neg.sort_by(|a, b| a.re.total_cmp(&b.re).then(a.im.total_cmp(&b.im)));
+    let mut out = Vec::with_capacity(cplx.len() + real.len());
+    for z in neg {
+        // The stored partner (closest to z̄) is used so values stay exactly as computed.
+        let j = cplx
+            .iter()
+            .enumerate()
+            .filter(|(_, c)| c.im > 0.0)
+            .min_by(|(_, a), (_, b)| (**a - z.conj()).norm().total_cmp(&(**b - z.conj()).norm()))
+            .map(|(j, _)| j);
+        out.push(z);
+        match j {
+            Some(j) => out.push(cplx.swap_remove(j)),
+            None => out.push(z.conj()),
+        }
+    }
+    out.extend(real);
+    out
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    fn c(re: f64, im: f64) -> C64 {
+        C64::new(re, im)
+    }
+
+    /// Greedy nearest matching; returns the worst distance.
+    fn max_match_err(got: &[C64], want: &[C64]) -> f64 {
+        assert_eq!(got.len(), want.len());
+        let mut left = got.to_vec();
+        let mut worst = 0.0f64;
+        for w in want {
+            let (i, d) = left
+                .iter()
+                .enumerate()
+                .map(|(i, g)| (i, (g - w).norm()))
+                .min_by(|a, b| a.1.total_cmp(&b.1))
+                .unwrap();
+            worst = worst.max(d);
+            left.remove(i);
+        }
+        worst
+    }
+
+    fn pairs(v: &[(f64, f64)]) -> Vec<C64> {
+        v.iter().flat_map(|&(re, im)| [c(re, -im), c(re, im)]).collect()
+    }
+
+    #[test]
+    fn table1_standard_ntf_matches_delsig() {
+        let h = synthesize_ntf(4, 1000.0, 3, 1.5, 0.0).unwrap();
+        let wz = pairs(&[(0.999996305692323, 0.002718198246137), (0.999999430074709, 0.001067637699045)]);
+        let wp = pairs(&[(0.746275294194240, 0.088038366105757), (0.850959450927981, 0.250880241995508)]);
+        let ez = max_match_err(&h.zeros, &wz);
+        let ep = max_match_err(&h.poles, &wp);
+        eprintln!("zeros {:?}\npoles {:?}\nzero err {ez:e} pole err {ep:e}", h.zeros, h.poles);
+        assert!(ez < 1e-4, "zero error {ez}");
+        assert!(ep < 1e-6, "pole error {ep}");
+        let g = h.eval(c(-1.0, 0.0)).norm();
+        assert!((g - 1.5).abs() < 1e-6, "|NTF(-1)| = {g}");
+        // Peak gain is at z = −1 for this design (Lee's rule holds with equality).
+        let peak = (0..=2000)
+            .map(|i| h.eval(C64::from_polar(1.0, PI * i as f64 / 2000.0)).norm())
+            .fold(0.0, f64::max);
+        assert!((peak - 1.5).abs() < 1e-6, "peak {peak}");
+        // cplxpair order: increasing real part, negative imaginary first.
+        assert!(h.zeros[0].im < 0.0 && h.zeros[0].re < h.zeros[2].re);
+        assert!(h.poles[0].re < h.poles[2].re);
+    }
+
+    #[test]
+    fn opt3_improves_in_band_gain_over_opt1() {
+        let h1 = synthesize_ntf(4, 1000.0, 1, 1.5, 0.0).unwrap();
+        let h3 = synthesize_ntf(4, 1000.0, 3, 1.5, 0.0).unwrap();
+        let g1 = rms_gain(&h1, 0.0, 0.5 / 1000.0, RMS_POINTS);
+        let g3 = rms_gain(&h3, 0.0, 0.5 / 1000.0, RMS_POINTS);
+        assert!(g3 <= g1 * (1.0 + 1e-12), "opt3 {g3} vs opt1 {g1}");
+    }
+
+    // Reference values from PyDSM's delsig tests (order 3, OSR 64, H_inf 1.5), 4 decimals.
+    #[test]
+    fn opt0_order3_osr64() {
+        let h = synthesize_ntf(3, 64.0, 0, 1.5, 0.0).unwrap();
+        assert!(h.zeros.iter().all(|z| (z - c(1.0, 0.0)).norm() < 1e-15));
+        let wp = vec![c(0.6694, 0.0), c(0.7654, -0.2793), c(0.7654, 0.2793)];
+        assert!(max_match_err(&h.poles, &wp) < 1e-4);
+        assert!((h.eval(c(-1.0, 0.0)).norm() - 1.5).abs() < 1e-9);
+        assert_eq!(h.poles[2].im, 0.0, "odd order: the real pole is exactly real");
+    }
+
+    #[test]
+    fn opt1_and_opt3_order3_osr64() {
+        let h = synthesize_ntf(3, 64.0, 1, 1.5, 0.0).unwrap();
+        let wz = vec![c(1.0, 0.0), c(0.9993, -0.0380), c(0.9993, 0.0380)];
+        let wp = vec![c(0.6692, 0.0), c(0.7652, -0.2795), c(0.7652, 0.2795)];
+        assert!(max_match_err(&h.zeros, &wz) < 1e-4);
+        assert!(max_match_err(&h.poles, &wp) < 1e-4);
+        let h = synthesize_ntf(3, 64.0, 3, 1.5, 0.0).unwrap();
+        let wz = vec![c(1.0, 0.0), c(0.9993, -0.0382), c(0.9993, 0.0382)];
+        assert!(max_match_err(&h.zeros, &wz) < 1e-4);
+        assert!(max_match_err(&h.poles, &wp) < 1e-4);
+    }
+
+    #[test]
+    fn all_orders_and_opts_meet_hinf() {
+        for order in 1..=MAX_ORDER {
+            for opt in 0..=3 {
+                for &osr in &[4.0, 32.0, 1000.0] {
+                    let h = synthesize_ntf(order, osr, opt, 1.5, 0.0)
+                        .unwrap_or_else(|e| panic!("{order} {opt} {osr}: {e}"));
+                    assert_eq!(h.zeros.len(), order);
+                    assert_eq!(h.poles.len(), order);
+                    assert!(h.poles.iter().all(|p| p.norm() < 1.0));
+                    assert!(h.zeros.iter().all(|z| (z.norm() - 1.0).abs() < 1e-12));
+                    // opt 3 returns the poles fitted to the previous round's zeros (as DELSIG);
+                    // at low OSR the zeros still move in the last round.
+                    let g = h.eval(c(-1.0, 0.0)).norm();
+                    // Orders 7–8 stop on DELSIG's |Δx| < 1e-10 test before |f| < 1e-10 (x is
+                    // small there), leaving up to ~1e-6.
+                    let tol = if opt == 3 && osr < 100.0 { 1e-3 } else { 2e-6 };
+                    assert!((g - 1.5).abs() < tol, "{order} {opt} {osr}: |H(-1)| = {g}");
+                    let (b, a) = h.to_ba();
+                    assert_eq!((b[0], a[0]), (1.0, 1.0));
+                }
+            }
+        }
+    }
+
+    #[test]
+    fn opt2_has_band_centre_zero() {
+        for order in 1..=MAX_ORDER {
+            let h = synthesize_ntf(order, 64.0, 2, 1.5, 0.0).unwrap();
+            assert!(h.zeros.iter().any(|z| *z == c(1.0, 0.0)), "order {order}");
+        }
+    }
+
+    #[test]
+    fn unreachable_hinf_gives_fir() {
+        let h = synthesize_ntf(2, 64.0, 0, 4.0, 0.0).unwrap();
+        assert!(h.poles.iter().all(|p| p.norm() == 0.0));
+    }
+
+    #[test]
+    fn invalid_parameters_are_errors_naming_them() {
+        let cases: [(usize, f64, i32, f64, f64, &str); 10] = [
+            (0, 64.0, 0, 1.5, 0.0, "order"),
+            (9, 64.0, 0, 1.5, 0.0, "order"),
+            (4, 0.0, 0, 1.5, 0.0, "osr"),
+            (4, -1.0, 0, 1.5, 0.0, "osr"),
+            (4, f64::NAN, 0, 1.5, 0.0, "osr"),
+            (4, 64.0, 4, 1.5, 0.0, "opt"),
+            (4, 64.0, 0, 1.0, 0.0, "h_inf"),
+            (4, 64.0, 0, f64::INFINITY, 0.0, "h_inf"),
+            (4, 64.0, 0, 1.5, 0.1, "f0"),
+            (4, 64.0, 0, 1.5, f64::NAN, "f0"),
+        ];
+        for (order, osr, opt, h, f0, name) in cases {
+            let e = synthesize_ntf(order, osr, opt, h, f0).unwrap_err();
+            assert!(e.starts_with(name), "{e}");
+        }
+        assert_eq!(
+            synthesize_ntf(9, 1000.0, 3, 1.5, 0.0).unwrap_err(),
+            "order: must be between 1 and 8, got 9"
+        );
+    }
+
+    /// Informal timing: `cargo test --release --lib -- --ignored --nocapture bench_synthesize`.
+    #[test]
+    #[ignore]
+    fn bench_synthesize() {
+        let t0 = std::time::Instant::now();
+        for _ in 0..100 {
+            std::hint::black_box(synthesize_ntf(4, 1000.0, 3, 1.5, 0.0).unwrap());
+        }
+        eprintln!("synthesize_ntf(4, 1000, 3, 1.5): {:.3} ms", t0.elapsed().as_secs_f64() * 10.0);
+    }
+
+    #[test]
+    fn ds_optzeros_layout() {
+        let z = ds_optzeros(4, 1).unwrap();
+        assert!((z[0] - 0.3399810435848563).abs() < 1e-12 && z[1] == -z[0]);
+        assert!((z[2] - 0.8611363115940526).abs() < 1e-12);
+        let z = ds_optzeros(3, 1).unwrap();
+        assert_eq!(z[0], 0.0);
+        assert!(ds_optzeros(9, 1).is_none());
+    }
+}

@@ -1,0 +1,275 @@
+//! Transfer-function helpers on plain coefficient vectors.
+//!
+//! Convention: a polynomial in z⁻¹ is stored in ascending powers, `c[0] + c[1] z⁻¹ + …`, which
+//! is also the descending-power polynomial in z `c[0] zⁿ + c[1] zⁿ⁻¹ + …` (multiply by zⁿ). So
+//! `roots(b)` are the zeros of `B(z⁻¹)`, and `poly_from_roots` inverts it.
+
+use nalgebra::DMatrix;
+
+/// Complex number used throughout (nalgebra re-exports num_complex).
+pub type C64 = nalgebra::Complex<f64>;
+
+/// Coefficients of Π(1 − rᵢ z⁻¹), ascending powers of z⁻¹ (monic: c[0] = 1).
+///
+/// Roots are assumed to come in conjugate pairs, so only the real parts are kept; conjugate
+/// pairs are multiplied as real quadratics to avoid the imaginary round-off of complex products.
+pub fn poly_from_roots(roots: &[C64]) -> Vec<f64> {
+    let mut c = vec![1.0];
+    let mut used = vec![false; roots.len()];
+    for i in 0..roots.len() {
+        if used[i] {
+            continue;
+        }
+        used[i] = true;
+        let r = roots[i];
+        let tol = 1e-12 * r.norm().max(1.0);
+        // Look for the conjugate partner of a complex root.
+        let partner = if r.im.abs() > tol {
+            (i + 1..roots.len())
+                .filter(|&j| !used[j])
+                .min_by(|&j, &k| {
+                    let dj = (roots[j] - r.conj()).norm();
+                    let dk = (roots[k] - r.conj()).norm();
+                    dj.total_cmp(&dk)
+                })
+                .filter(|&j| (roots[j] - r.conj()).norm() <= 1e-6 * r.norm().max(1.0))
+        } else {
+            None
+        };
+        let factor: Vec<f64> = match partner {
+            Some(j) => {
+                used[j] = true;
+                // (1 − r z⁻¹)(1 − r̄ z⁻¹) = 1 − 2 Re r z⁻¹ + |r|² z⁻²
+                vec![1.0, -2.0 * r.re, r.norm_sqr()]
+            }
+            None => vec![1.0, -r.re],
+        };
+        c = conv(&c, &factor);
+    }
+    c
+}
+
+/// Polynomial product (convolution of coefficient vectors).
+pub fn conv(a: &[f64], b: &[f64]) -> Vec<f64> {
+    if a.is_empty() || b.is_empty() {
+        return Vec::new();
+    }
+    let mut out = vec![0.0; a.len() + b.len() - 1];
+    for (i, &x) in a.iter().enumerate() {
+        for (j, &y) in b.iter().enumerate() {
+            out[i + j] += x * y;
+        }
+    }
+    out
+}
+
+/// Σ c_k x^{n−k} by Horner (c[0] is the leading coefficient), with its derivative.
+fn horner(c: &[f64], x: C64) -> (C64, C64) {
+    let mut p = C64::new(0.0, 0.0);
+    let mut dp = C64::new(0.0, 0.0);
+    for &ck in c {
+        dp = dp * x + p;
+        p = p * x + ck;
+    }
+    (p, dp)
+}
+
+/// Roots in z of Σ c_k z^{n−k} (c[0] leading, as numpy's `roots`).
+///
+/// Leading zeros are dropped (degree reduction), trailing zeros give roots at z = 0. The rest
+/// are the eigenvalues of the companion matrix (bounded Schur iteration; Durand–Kerner as a
+/// fallback if it does not converge), each polished by one Newton step that is kept only if it
+/// lowers |p|. Non-finite coefficients give NaN roots rather than a hang.
+pub fn roots(c: &[f64]) -> Vec<C64> {
+    let start = match c.iter().position(|&v| v != 0.0) {
+        Some(s) => s,
+        None => return Vec::new(),
+    };
+    let c = &c[start..];
+    let mut end = c.len();
+    while end > 1 && c[end - 1] == 0.0 {
+        end -= 1;
+    }
+    let n_zero = c.len() - end;
+    let p = &c[..end];
+    let n = p.len() - 1;
+    let mut out = Vec::with_capacity(n + n_zero);
+    if p.iter().any(|v| !v.is_finite()) {
+        out.extend(std::iter::repeat_n(C64::new(f64::NAN, f64::NAN), n));
+    } else if n >= 1 {
+        let mut m = DMatrix::<f64>::zeros(n, n);
+        for k in 0..n {
+            m[(0, k)] = -p[k + 1] / p[0];
+        }
+        for k in 1..n {
+            m[(k, k - 1)] = 1.0;
+        }
+        let eig: Vec<C64> = match m.try_schur(f64::EPSILON, 10_000) {
+            Some(s) => s.complex_eigenvalues().iter().copied().collect(),
+            None => durand_kerner(p),
+        };
+        for mut r in eig {
+            let (v, dv) = horner(p, r);
+            if dv.norm() > 0.0 {
+                let r2 = r - v / dv;
+                if r2.re.is_finite() && r2.im.is_finite() && horner(p, r2).0.norm() < v.norm() {
+                    r = r2;
+                }
+            }
+            out.push(r);
+        }
+    }
+    out.extend(std::iter::repeat_n(C64::new(0.0, 0.0), n_zero));
+    out
+}
+
+/// Simultaneous root iteration, bounded; used only if the Schur iteration fails.
+fn durand_kerner(p: &[f64]) -> Vec<C64> {
+    let n = p.len() - 1;
+    let lead = p[0];
+    let monic: Vec<f64> = p.iter().map(|v| v / lead).collect();
+    let radius = 1.0 + monic[1..].iter().fold(0.0f64, |m, v| m.max(v.abs()));
+    let mut z: Vec<C64> = (0..n)
+        .map(|k| C64::from_polar(radius, 0.4 + 2.0 * std::f64::consts::PI * k as f64 / n as f64))
+        .collect();
+    for _ in 0..2000 {
+        let mut delta = 0.0f64;
+        for i in 0..n {
+            let (v, _) = horner(&monic, z[i]);
+            let mut den = C64::new(1.0, 0.0);
+            for j in 0..n {
+                if j != i {
+                    den *= z[i] - z[j];
+                }
+            }
+            if den.norm() == 0.0 {
+                continue;
+            }
+            let step = v / den;
+            z[i] -= step;
+            delta = delta.max(step.norm());
+        }
+        if delta < 1e-15 {
+            break;
+        }
+    }
+    z
+}
+
+/// H(e^{jw}) = B(e^{−jw}) / A(e^{−jw}) for coefficients in ascending powers of z⁻¹.
+pub fn freqz(b: &[f64], a: &[f64], w: f64) -> C64 {
+    let zinv = C64::from_polar(1.0, -w);
+    let eval = |c: &[f64]| {
+        // Horner in z⁻¹ from the highest power down.
+        c.iter().rev().fold(C64::new(0.0, 0.0), |acc, &ck| acc * zinv + ck)
+    };
+    eval(b) / eval(a)
+}
+
+/// An NTF in zero/pole form with unit gain (k = 1), as DELSIG's `synthesizeNTF` returns it.
+#[derive(Clone, Debug, PartialEq)]
+pub struct Zpk {
+    pub zeros: Vec<C64>,
+    pub poles: Vec<C64>,
+}
+
+impl Zpk {
+    /// (b, a) in ascending powers of z⁻¹, b[0] = a[0] = 1, trailing zero coefficients removed
+    /// (so an all-poles-at-0 FIR NTF gives a == [1]).
+    ///
+    /// Equals `eval` when there are as many zeros as poles (always so for an NTF); otherwise
+    /// b/a is `eval(z)·z^(poles − zeros)`.
+    pub fn to_ba(&self) -> (Vec<f64>, Vec<f64>) {
+        let trim = |mut c: Vec<f64>| {
+            while c.len() > 1 && c[c.len() - 1] == 0.0 {
+                c.pop();
+            }
+            c
+        };
+        (trim(poly_from_roots(&self.zeros)), trim(poly_from_roots(&self.poles)))
+    }
+
+    /// H(z) = Π(z − zᵢ) / Π(z − pᵢ), DELSIG's `evalTF` for a zpk with k = 1.
+    pub fn eval(&self, z: C64) -> C64 {
+        let num = self.zeros.iter().fold(C64::new(1.0, 0.0), |acc, &r| acc * (z - r));
+        let den = self.poles.iter().fold(C64::new(1.0, 0.0), |acc, &r| acc * (z - r));
+        num / den
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    fn c(re: f64, im: f64) -> C64 {
+        C64::new(re, im)
+    }
+
+    #[test]
+    fn poly_from_roots_matches_hand_expansion() {
+        // (1 − z⁻¹)(1 − 0.5 z⁻¹) = 1 − 1.5 z⁻¹ + 0.5 z⁻²
+        let p = poly_from_roots(&[c(1.0, 0.0), c(0.5, 0.0)]);
+        assert_eq!(p, vec![1.0, -1.5, 0.5]);
+        // Conjugate pair 0.6 ± 0.8j: 1 − 1.2 z⁻¹ + z⁻²
+        let p = poly_from_roots(&[c(0.6, 0.8), c(0.6, -0.8)]);
+        assert!((p[1] + 1.2).abs() < 1e-15 && (p[2] - 1.0).abs() < 1e-15);
+        assert_eq!(poly_from_roots(&[]), vec![1.0]);
+    }
+
+    #[test]
+    fn roots_round_trip() {
+        let r = vec![
+            c(0.9, 0.3),
+            c(0.9, -0.3),
+            c(-0.5, 0.0),
+            c(0.2, 0.0),
+            c(0.99999, 0.002),
+            c(0.99999, -0.002),
+        ];
+        let p = poly_from_roots(&r);
+        let mut got = roots(&p);
+        assert_eq!(got.len(), r.len());
+        for want in &r {
+            let (i, d) = got
+                .iter()
+                .enumerate()
+                .map(|(i, g)| (i, (g - want).norm()))
+                .min_by(|a, b| a.1.total_cmp(&b.1))
+                .unwrap();
+            assert!(d < 1e-9, "root {want} not found (closest {})", got[i]);
+            got.remove(i);
+        }
+    }
+
+    #[test]
+    fn roots_degenerate_inputs() {
+        assert!(roots(&[]).is_empty());
+        assert!(roots(&[0.0, 0.0]).is_empty());
+        assert!(roots(&[2.0]).is_empty());
+        // 0·z³ + z² − z = z(z − 1): leading zero dropped, trailing zero gives a root at 0.
+        let r = roots(&[0.0, 1.0, -1.0, 0.0]);
+        assert_eq!(r.len(), 2);
+        assert!((r[0] - c(1.0, 0.0)).norm() < 1e-14);
+        assert_eq!(r[1], c(0.0, 0.0));
+        // Non-finite input: NaN roots, no hang, no panic.
+        assert!(roots(&[1.0, f64::NAN, 1.0]).iter().all(|z| z.re.is_nan()));
+    }
+
+    #[test]
+    fn freqz_and_zpk() {
+        // First-order difference 1 − z⁻¹: |H(e^{jπ})| = 2, H(1) = 0.
+        assert!((freqz(&[1.0, -1.0], &[1.0], std::f64::consts::PI) - c(2.0, 0.0)).norm() < 1e-15);
+        assert!(freqz(&[1.0, -1.0], &[1.0], 0.0).norm() < 1e-15);
+        let h = Zpk { zeros: vec![c(1.0, 0.0), c(1.0, 0.0)], poles: vec![c(0.5, 0.2), c(0.5, -0.2)] };
+        let (b, a) = h.to_ba();
+        assert_eq!(b, vec![1.0, -2.0, 1.0]);
+        assert!((a[1] + 1.0).abs() < 1e-15 && (a[2] - 0.29).abs() < 1e-15);
+        for &w in &[0.1, 1.0, 2.5] {
+            let z = C64::from_polar(1.0, w);
+            assert!((h.eval(z) - freqz(&b, &a, w)).norm() < 1e-13);
+        }
+        // FIR: poles at 0 give a == [1] after trimming.
+        let f = Zpk { zeros: vec![c(1.0, 0.0)], poles: vec![c(0.0, 0.0)] };
+        assert_eq!(f.to_ba(), (vec![1.0, -1.0], vec![1.0]));
+    }
+}
