@@ -1,0 +1,87 @@
+"""The paper's Tables I and II through the FMUs (fmpy), with the shared code of scripts/study.py.
+
+Tolerances and conclusions: issue 4 / SPEC §5. Table II is co-simulated once per session."""
+import math
+import pathlib
+import sys
+
+import numpy as np
+import pytest
+
+sys.path.insert(0, str(pathlib.Path(__file__).resolve().parent.parent / "scripts"))
+import study  # noqa: E402
+
+CELLS = [(i, j) for i in range(len(study.DESIGNS)) for j in range(len(study.SLIPS))]
+cell_id = lambda c: f"{study.DESIGNS[c[0]][0]}@{study.SLIPS[c[1]]}"  # noqa: E731
+
+
+@pytest.fixture(scope="session")
+def table1(modulator_fmu):
+    return study.table1(modulator_fmu)
+
+
+@pytest.fixture(scope="session")
+def table2(modulator_fmu, motor_fmu):
+    return study.table2(modulator_fmu, motor_fmu, processes=2, keep_traces=(), progress=False)
+
+
+# --- Table I ---------------------------------------------------------------------------------
+@pytest.mark.parametrize("cell", CELLS, ids=cell_id)
+def test_table1_cell_matches_paper(table1, cell):
+    ours = table1["paper_convention"][cell]
+    assert ours == pytest.approx(study.PAPER_TABLE1[cell], abs=0.05)
+
+
+def test_table1_conventions_differ_by_10log10_2(table1):
+    np.testing.assert_allclose(table1["paper_convention"] - table1["physical"],
+                               10 * math.log10(2), atol=1e-9)
+
+
+def test_table1_best_of_each_column_on_diagonal_of_rows_2_to_4(table1):
+    t = table1["paper_convention"]
+    for j in range(3):
+        assert int(np.argmax(t[1:, j])) == j, f"column σ={study.SLIPS[j]}: {t[1:, j]}"
+
+
+def test_table1_optimized_rows_beat_standard_by_3_db(table1):
+    t = table1["paper_convention"]
+    assert np.all(t[1:, :] - t[0, :] >= 3.0), t[1:, :] - t[0, :]
+
+
+def test_ntfs_respect_h_inf(table1):
+    for key, peak in table1["peak_gain"].items():
+        assert peak == pytest.approx(1.5, abs=1e-6), key
+        f = np.linspace(0, 50e3, 20001)
+        assert np.max(np.abs(study.ntf_response(table1["ntf"][key], f))) <= 1.5 + 1e-6, key
+
+
+# --- Table II --------------------------------------------------------------------------------
+@pytest.mark.parametrize("cell", CELLS, ids=cell_id)
+def test_table2_cell_matches_paper(table2, cell):
+    tol = 0.1 if cell[0] == 0 else 0.6
+    assert table2["snr"][cell] == pytest.approx(study.PAPER_TABLE2[cell], abs=tol)
+
+
+def test_table2_modulator_never_overloads(table2):
+    assert not any(st["overload"] for st in table2["status"].values())
+
+
+def test_table2_optimized_rows_beat_standard_by_0_8_db_at_low_slips(table2):
+    t = table2["snr"]
+    margin = t[1:, :2] - t[0, :2]
+    assert np.all(margin >= 0.8), margin
+
+
+def test_table2_design_slip_0_6_row_is_best_in_every_column(table2):
+    t = table2["snr"]
+    for j in range(3):
+        assert t[3, j] >= np.max(t[:, j]) - 0.05, f"column σ={study.SLIPS[j]}: {t[:, j]}"
+
+
+# --- Fig. 2 source ---------------------------------------------------------------------------
+@pytest.mark.parametrize("slip", study.SLIPS)
+def test_fmu_linearized_admittance_is_eq2(motor_fmu, slip):
+    f = np.logspace(0, np.log10(50e3), 50)
+    y, info = study.fmu_admittance(motor_fmu, slip, f)
+    np.testing.assert_allclose(np.abs(y), np.abs(study.admittance_eq2(f, slip)), rtol=1e-8)
+    assert info["hankel_singular_values"][2] < 1e-12  # two states per phase
