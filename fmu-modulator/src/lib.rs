@@ -10,4 +10,7 @@ pub mod modulator;
 pub mod noise;
 pub mod tf;
 
+// Links the static BLAS and LAPACK that Clarabel calls (see lapack-static/build.rs).
+use lapack_static as _;
+
 fmi_export::export_fmi2!(crate::fmu::DeltaSigmaModulator);

@@ -1,0 +1,460 @@
+//! Benchmarks of the two FMUs through their C ABI, loaded from `target/release/*.so` with
+//! `fmi-import` exactly as a master would (issue 6). Prints a table (figure, median, target,
+//! MET/MISSED) and one JSON line. Run it with `scripts/bench`, which builds and packages the
+//! FMUs first and adds the fmpy timing of the Table II study.
+//!
+//! Every figure is the median of repeated runs (the spread, min…max, is printed next to it).
+//! Times are wall-clock (`Instant`), so a loaded machine makes them worse, never better.
+//!
+//! Options: `--quick` (fewer repeats, order-64 design once), `--fmpy-table2-s S[,S…]` and
+//! `--fmpy-processes N` (the fmpy figure measured by scripts/bench), `--dist DIR` (the .fmu files),
+//! `--only KEY,...` (only the figures whose key starts with one of these, for profiling),
+//! `--modulator-so PATH`, `--motor-so PATH` (benchmark other builds of the libraries).
+
+use fmi_import::{Instance, Library, OK};
+use fmu_modulator::fmu as dsm;
+use fmu_motor::fmu as motor;
+use std::f64::consts::PI;
+use std::hint::black_box;
+use std::path::PathBuf;
+use std::time::Instant;
+
+const FS: f64 = 100_000.0;
+const H: f64 = 1.0 / FS;
+
+fn median(v: &[f64]) -> f64 {
+    let mut s = v.to_vec();
+    s.sort_by(|a, b| a.partial_cmp(b).unwrap());
+    let n = s.len();
+    if n % 2 == 1 {
+        s[n / 2]
+    } else {
+        0.5 * (s[n / 2 - 1] + s[n / 2])
+    }
+}
+
+/// Runs `f` (returning seconds per unit) `reps` times after one warm-up; the samples.
+fn sample(reps: usize, mut f: impl FnMut() -> f64) -> Vec<f64> {
+    black_box(f());
+    (0..reps).map(|_| f()).collect()
+}
+
+struct Figure {
+    key: &'static str,
+    label: String,
+    samples: Vec<f64>,
+    unit: &'static str,
+    /// Upper bound the median must meet.
+    target: Option<f64>,
+}
+
+impl Figure {
+    fn value(&self) -> f64 {
+        median(&self.samples)
+    }
+    fn met(&self) -> Option<bool> {
+        self.target.map(|t| self.value() <= t)
+    }
+}
+
+fn fmt_num(x: f64) -> String {
+    if x == 0.0 {
+        "0".into()
+    } else if x.abs() >= 100.0 {
+        format!("{x:.0}")
+    } else if x.abs() >= 10.0 {
+        format!("{x:.1}")
+    } else if x.abs() >= 1.0 {
+        format!("{x:.2}")
+    } else {
+        format!("{x:.3}")
+    }
+}
+
+// ---------------------------------------------------------------------------------------------
+// FMU set-up
+// ---------------------------------------------------------------------------------------------
+
+#[derive(Clone, Copy)]
+enum Design {
+    Delsig,
+    Fir { order: i32, slip: f64 },
+}
+
+/// A modulator instance with the given design, initialized at t = 0.
+fn modulator(lib: &Library, design: Design) -> Instance<'_> {
+    let (inst, log) = lib.instantiate("dsm", dsm::GUID, false);
+    let inst = inst.unwrap_or_else(|| panic!("modulator instance: {:?}", log.lock().unwrap()));
+    configure(&inst, design);
+    inst.initialize();
+    inst
+}
+
+fn configure(inst: &Instance, design: Design) {
+    match design {
+        Design::Delsig => assert_eq!(inst.set_integer(&[dsm::vr::NTF_DESIGN], &[dsm::ntfdesign::DELSIG]), OK),
+        Design::Fir { order, slip } => {
+            assert_eq!(inst.set_integer(&[dsm::vr::NTF_DESIGN, dsm::vr::FIR_ORDER], &[dsm::ntfdesign::MOTOR_FIR, order]), OK);
+            assert_eq!(inst.set_real(&[dsm::vr::DESIGN_SLIP], &[slip]), OK);
+        }
+    }
+}
+
+fn motor_instance(lib: &Library, model: i32, slip: f64) -> Instance<'_> {
+    let (inst, log) = lib.instantiate("motor", motor::GUID, false);
+    let inst = inst.unwrap_or_else(|| panic!("motor instance: {:?}", log.lock().unwrap()));
+    assert_eq!(inst.set_integer(&[motor::vr::MODEL], &[model]), OK);
+    if model == motor::motormodel::LINEARIZED {
+        assert_eq!(inst.set_real(&[motor::vr::SLIP], &[slip]), OK);
+    }
+    inst.initialize();
+    inst
+}
+
+/// Raw scalar C-ABI calls without the importer's Vec allocations, as a master's inner loop.
+struct Port<'a> {
+    inst: &'a Instance<'a>,
+}
+
+impl Port<'_> {
+    #[inline(always)]
+    fn set(&self, vr: u32, v: f64) {
+        // SAFETY: live instance, arrays of length 1.
+        let s = unsafe { (self.inst.f().set_real)(self.inst.c, &vr, 1, &v) };
+        debug_assert_eq!(s, OK);
+        black_box(s);
+    }
+    #[inline(always)]
+    fn set3(&self, vr: &[u32; 3], v: &[f64; 3]) {
+        // SAFETY: live instance, arrays of length 3.
+        let s = unsafe { (self.inst.f().set_real)(self.inst.c, vr.as_ptr(), 3, v.as_ptr()) };
+        black_box(s);
+    }
+    #[inline(always)]
+    fn get(&self, vr: u32) -> f64 {
+        let mut v = 0.0;
+        // SAFETY: live instance, arrays of length 1.
+        let s = unsafe { (self.inst.f().get_real)(self.inst.c, &vr, 1, &mut v) };
+        black_box(s);
+        v
+    }
+    #[inline(always)]
+    fn step(&self, t: f64, h: f64) -> i32 {
+        // SAFETY: live instance.
+        unsafe { (self.inst.f().do_step)(self.inst.c, t, h, 1) }
+    }
+}
+
+// ---------------------------------------------------------------------------------------------
+// Measurements
+// ---------------------------------------------------------------------------------------------
+
+/// ns per tick inside one fmi2DoStep of `ticks` ticks (v_ref held at 100 V).
+fn modulator_ticks_in_one_step(lib: &Library, design: Design, ticks: u64, reps: usize) -> Vec<f64> {
+    let inst = modulator(lib, design);
+    let p = Port { inst: &inst };
+    p.set(dsm::vr::V_REF, 100.0);
+    let h = ticks as f64 / FS;
+    let mut k = 0u64;
+    let s = sample(reps, || {
+        let t = k as f64 * h;
+        let t0 = Instant::now();
+        assert_eq!(p.step(t, h), OK);
+        let dt = t0.elapsed().as_secs_f64();
+        k += 1;
+        dt * 1e9 / ticks as f64
+    });
+    black_box(p.get(dsm::vr::V_OUT_AVG));
+    s
+}
+
+/// One-tick steps: ns per (set v_ref + fmi2DoStep + get v_out), or per fmi2DoStep alone.
+fn modulator_one_tick_calls(lib: &Library, design: Design, with_io: bool, steps: usize, reps: usize) -> Vec<f64> {
+    let inst = modulator(lib, design);
+    let p = Port { inst: &inst };
+    // One period of the 50 Hz reference, precomputed so that sin() is not timed.
+    let v_ref: Vec<f64> = (0..2000).map(|k| 190.0 * (2.0 * PI * 50.0 * k as f64 * H).sin()).collect();
+    p.set(dsm::vr::V_REF, 100.0);
+    let mut k = 0usize;
+    sample(reps, || {
+        let t0 = Instant::now();
+        let mut acc = 0.0;
+        for _ in 0..steps {
+            let t = k as f64 * H;
+            if with_io {
+                p.set(dsm::vr::V_REF, v_ref[k % 2000]);
+                let s = p.step(t, H);
+                debug_assert_eq!(s, OK);
+                acc += p.get(dsm::vr::V_OUT);
+            } else {
+                black_box(p.step(t, H));
+            }
+            k += 1;
+        }
+        black_box(acc);
+        t0.elapsed().as_secs_f64() * 1e9 / steps as f64
+    })
+}
+
+/// Motor: ns per 10 µs step, with the three phase voltages set before each step (one
+/// fmi2SetReal of 3 values) or held (fmi2DoStep alone).
+fn motor_steps(lib: &Library, model: i32, with_set: bool, steps: usize, reps: usize) -> Vec<f64> {
+    let inst = motor_instance(lib, model, 0.043);
+    let p = Port { inst: &inst };
+    let vrs = [motor::vr::V_A, motor::vr::V_B, motor::vr::V_C];
+    let v: Vec<[f64; 3]> = (0..2000)
+        .map(|k| {
+            let th = 2.0 * PI * 50.0 * k as f64 * H;
+            [0.0, -2.0 * PI / 3.0, 2.0 * PI / 3.0].map(|ph| 190.0 * (th + ph).sin())
+        })
+        .collect();
+    p.set3(&vrs, &v[0]);
+    let mut k = 0usize;
+    let s = sample(reps, || {
+        let t0 = Instant::now();
+        for _ in 0..steps {
+            if with_set {
+                p.set3(&vrs, &v[k % 2000]);
+            }
+            black_box(p.step(k as f64 * H, H));
+            k += 1;
+        }
+        t0.elapsed().as_secs_f64() * 1e9 / steps as f64
+    });
+    let i = p.get(motor::vr::I_A);
+    assert!(i.is_finite(), "motor current not finite");
+    s
+}
+
+/// Seconds for fmi2Instantiate + parameters + fmi2SetupExperiment + fmi2EnterInitializationMode
+/// + fmi2ExitInitializationMode (the NTF design); fmi2FreeInstance is not timed.
+fn design_time(lib: &Library, design: Design) -> f64 {
+    let t0 = Instant::now();
+    let (inst, log) = lib.instantiate("dsm", dsm::GUID, false);
+    let inst = inst.unwrap_or_else(|| panic!("modulator instance: {:?}", log.lock().unwrap()));
+    configure(&inst, design);
+    assert_eq!(inst.setup(0.0), OK);
+    assert_eq!(inst.enter_init(), OK);
+    let s = inst.exit_init();
+    let dt = t0.elapsed().as_secs_f64();
+    assert_eq!(s, OK, "design failed: {:?}", log.lock().unwrap());
+    drop(inst);
+    dt
+}
+
+/// Repeats a design until `budget_s` of samples or `max_reps` (at least `min_reps`).
+fn design_samples(lib: &Library, design: Design, min_reps: usize, max_reps: usize, budget_s: f64) -> Vec<f64> {
+    let mut s = vec![design_time(lib, design)];
+    while s.len() < max_reps && (s.len() < min_reps || s.iter().sum::<f64>() < budget_s) {
+        s.push(design_time(lib, design));
+    }
+    s
+}
+
+const SLIPS: [f64; 3] = [0.043, 0.2, 0.6];
+const ROWS: [Design; 4] = [
+    Design::Delsig,
+    Design::Fir { order: 8, slip: 0.043 },
+    Design::Fir { order: 8, slip: 0.2 },
+    Design::Fir { order: 8, slip: 0.6 },
+];
+const PAPER_TABLE2: [[f64; 3]; 4] = [[25.87, 30.73, 36.39], [28.04, 31.97, 35.39], [28.16, 32.67, 37.18], [28.26, 33.01, 38.21]];
+const N_STEPS: usize = 120_000;
+const K_START: usize = 20_000;
+
+/// The 12 cells of Table II as scripts/study.py computes them (SPEC §5): the ideal motor once
+/// per slip, then for each cell a modulator (designing its NTF at initialization) feeding a
+/// linearized motor, Gauss-Seidel at 10 µs over 1.2 s; one thread. Returns (seconds, SNR).
+fn table2(mod_lib: &Library, mot_lib: &Library) -> (f64, [[f64; 3]; 4]) {
+    let t0 = Instant::now();
+    let w = 2.0 * PI * 50.0;
+    let v_ref: Vec<f64> = (0..N_STEPS).map(|k| 190.0 * (w * (k as f64 * H)).sin()).collect();
+    let mut i_ref = vec![vec![0.0; N_STEPS]; 3];
+    for (j, &slip) in SLIPS.iter().enumerate() {
+        let m = motor_instance(mot_lib, motor::motormodel::LINEARIZED, slip);
+        let p = Port { inst: &m };
+        for k in 0..N_STEPS {
+            p.set(motor::vr::V_A, v_ref[k]);
+            assert_eq!(p.step(k as f64 * H, H), OK);
+            i_ref[j][k] = p.get(motor::vr::I_A_AVG);
+        }
+    }
+    let mut snr = [[0.0; 3]; 4];
+    for (i, &design) in ROWS.iter().enumerate() {
+        for (j, &slip) in SLIPS.iter().enumerate() {
+            let d = modulator(mod_lib, design);
+            let fed = motor_instance(mot_lib, motor::motormodel::LINEARIZED, slip);
+            let (pd, pm) = (Port { inst: &d }, Port { inst: &fed });
+            let (mut sig, mut noise) = (0.0, 0.0);
+            for k in 0..N_STEPS {
+                let t = k as f64 * H;
+                pd.set(dsm::vr::V_REF, v_ref[k]);
+                assert_eq!(pd.step(t, H), OK);
+                pm.set(motor::vr::V_A, pd.get(dsm::vr::V_OUT));
+                assert_eq!(pm.step(t, H), OK);
+                if k >= K_START {
+                    let (x, r) = (pm.get(motor::vr::I_A_AVG), i_ref[j][k]);
+                    sig += r * r;
+                    noise += (x - r) * (x - r);
+                }
+            }
+            snr[i][j] = 10.0 * (sig / noise).log10();
+        }
+    }
+    (t0.elapsed().as_secs_f64(), snr)
+}
+
+// ---------------------------------------------------------------------------------------------
+
+fn main() {
+    let args: Vec<String> = std::env::args().collect();
+    let flag = |name: &str| args.iter().any(|a| a == name);
+    let value = |name: &str| args.iter().position(|a| a == name).and_then(|i| args.get(i + 1)).cloned();
+    let quick = flag("--quick");
+    let fmpy_s: Option<Vec<f64>> = value("--fmpy-table2-s").map(|s| s.split(',').map(|x| x.parse().expect("--fmpy-table2-s: seconds, comma-separated")).collect());
+    let fmpy_processes = value("--fmpy-processes").unwrap_or_else(|| "?".into());
+    let root = PathBuf::from(env!("CARGO_MANIFEST_DIR")).join("..");
+    let dist = value("--dist").map(PathBuf::from).unwrap_or_else(|| root.join("dist"));
+    let reps = if quick { 5 } else { 11 };
+    // `--only a,b`: run only the figures whose key starts with one of the prefixes (profiling).
+    let only: Vec<String> = value("--only").map(|s| s.split(',').map(str::to_owned).collect()).unwrap_or_default();
+    let want = |key: &str| only.is_empty() || only.iter().any(|p| key.starts_with(p.as_str()));
+
+    // `--modulator-so P` / `--motor-so P`: benchmark another build (A/B comparisons).
+    let mod_path = value("--modulator-so").map(PathBuf::from).unwrap_or_else(|| fmi_import::release_library("fmu_modulator"));
+    let mot_path = value("--motor-so").map(PathBuf::from).unwrap_or_else(|| fmi_import::release_library("fmu_motor"));
+    let mod_lib = Library::load(&mod_path).expect("load modulator");
+    let mot_lib = Library::load(&mot_path).expect("load motor");
+    let load_start = std::fs::read_to_string("/proc/loadavg").ok().and_then(|s| s.split_whitespace().next().map(str::to_owned));
+    eprintln!("bench: {} and {}; load average {}", mod_path.display(), mot_path.display(), load_start.as_deref().unwrap_or("?"));
+
+    let mut figs: Vec<Figure> = Vec::new();
+    let fir8 = Design::Fir { order: 8, slip: 0.2 };
+    let mut push = |key: &'static str, label: &str, samples: &dyn Fn() -> Vec<f64>, unit, target| {
+        if !want(key) {
+            return;
+        }
+        let f = Figure { key, label: label.into(), samples: samples(), unit, target };
+        eprintln!("  {:<58} {:>9} {}", f.label, fmt_num(f.value()), f.unit);
+        figs.push(f);
+    };
+
+    eprintln!("modulator");
+    push("modulator_delsig4_ns_per_tick", "modulator DELSIG 4, ns/tick in one 10⁶-tick doStep", &|| modulator_ticks_in_one_step(&mod_lib, Design::Delsig, 1_000_000, reps), "ns", Some(10.0));
+    push("modulator_fir8_ns_per_tick", "modulator FIR 8, ns/tick in one 10⁶-tick doStep", &|| modulator_ticks_in_one_step(&mod_lib, fir8, 1_000_000, reps), "ns", Some(10.0));
+    let calls = if quick { 200_000 } else { 1_000_000 };
+    push("modulator_delsig4_ns_per_call", "modulator DELSIG 4, set v_ref+doStep(1 tick)+get v_out", &|| modulator_one_tick_calls(&mod_lib, Design::Delsig, true, calls, reps), "ns", Some(60.0));
+    push("modulator_fir8_ns_per_call", "modulator FIR 8, set v_ref+doStep(1 tick)+get v_out", &|| modulator_one_tick_calls(&mod_lib, fir8, true, calls, reps), "ns", Some(60.0));
+    push("modulator_delsig4_ns_per_dostep", "modulator DELSIG 4, doStep(1 tick) alone", &|| modulator_one_tick_calls(&mod_lib, Design::Delsig, false, calls, reps), "ns", Some(60.0));
+
+    eprintln!("motor");
+    let steps = if quick { 100_000 } else { 300_000 };
+    push("motor_nonlinear_ns_per_step", "motor nonlinear, set v_abc+doStep(10 µs)", &|| motor_steps(&mot_lib, motor::motormodel::NONLINEAR, true, steps, reps), "ns", Some(150.0));
+    push("motor_nonlinear_ns_per_dostep", "motor nonlinear, doStep(10 µs) alone", &|| motor_steps(&mot_lib, motor::motormodel::NONLINEAR, false, steps, reps), "ns", Some(150.0));
+    push("motor_linearized_ns_per_step", "motor linearized, set v_abc+doStep(10 µs)", &|| motor_steps(&mot_lib, motor::motormodel::LINEARIZED, true, steps, reps), "ns", None);
+    push("motor_linearized_ns_per_dostep", "motor linearized, doStep(10 µs) alone", &|| motor_steps(&mot_lib, motor::motormodel::LINEARIZED, false, steps, reps), "ns", None);
+
+    eprintln!("NTF design (fmi2Instantiate … fmi2ExitInitializationMode)");
+    let ms = |v: Vec<f64>| v.into_iter().map(|x| x * 1e3).collect::<Vec<_>>();
+    push("design_delsig4_ms", "DELSIG synthesizeNTF(4, 1000, opt 3, 1.5)", &|| ms(design_samples(&mod_lib, Design::Delsig, 5, 41, 1.0)), "ms", None);
+    for (key, order, target) in [("design_fir8_ms", 8, 2.0), ("design_fir16_ms", 16, f64::NAN), ("design_fir32_ms", 32, 100.0), ("design_fir64_ms", 64, 2000.0)] {
+        // Slow designs: 3 runs (1 with --quick, or when one run takes more than 20 s).
+        let (min_reps, max_reps, budget) = match (order, quick) {
+            (64, true) => (1, 1, 0.0),
+            (64, false) | (32, true) => (3, 3, 0.0),
+            _ => (5, 41, if quick { 1.0 } else { 3.0 }),
+        };
+        let label = format!("FIR order {order} design (σ 0.2)");
+        let run = || {
+            let d = Design::Fir { order, slip: 0.2 };
+            let first = design_time(&mod_lib, d);
+            let mut s = vec![first];
+            if first < 20.0 && max_reps > 1 {
+                s.extend(design_samples(&mod_lib, d, min_reps - 1, max_reps - 1, budget - first));
+            }
+            ms(s)
+        };
+        push(key, &label, &run, "ms", target.is_finite().then_some(target));
+    }
+
+    eprintln!("Table II study via the Rust importer (12 cells + 3 ideal runs, 1 thread)");
+    let snr_dev = std::cell::Cell::new(f64::NAN);
+    push(
+        "table2_rust_s",
+        "Table II, 12 cells via the Rust importer (1 thread)",
+        &|| {
+            (0..if quick { 1 } else { 3 })
+                .map(|_| {
+                    let (s, snr) = table2(&mod_lib, &mot_lib);
+                    for (row, paper) in snr.iter().zip(PAPER_TABLE2) {
+                        for (x, p) in row.iter().zip(paper) {
+                            snr_dev.set(snr_dev.get().max((x - p).abs()));
+                        }
+                    }
+                    s
+                })
+                .collect()
+        },
+        "s",
+        Some(1.0),
+    );
+    let snr_dev = snr_dev.get();
+    if snr_dev.is_finite() {
+        eprintln!("  (largest |SNR − paper| over the 12 cells: {snr_dev:.3} dB)");
+    }
+    if let Some(s) = fmpy_s {
+        push("table2_fmpy_s", &format!("Table II, 12 cells via fmpy ({fmpy_processes} processes)"), &|| s.clone(), "s", Some(60.0));
+    }
+
+    for (key, name) in [("fmu_size_modulator_mb", "DeltaSigmaModulator"), ("fmu_size_motor_mb", "InductionMotor")] {
+        let p = dist.join(format!("{name}.fmu"));
+        match std::fs::metadata(&p) {
+            Ok(m) => push(key, &format!("dist/{name}.fmu size"), &|| vec![m.len() as f64 / 1e6], "MB", Some(5.0)),
+            Err(e) => eprintln!("  {}: {e}", p.display()),
+        }
+    }
+
+    // Table
+    println!();
+    println!("| figure | median | min…max | runs | target | status |");
+    println!("|---|---:|---:|---:|---:|---|");
+    for f in &figs {
+        let lo = f.samples.iter().cloned().fold(f64::INFINITY, f64::min);
+        let hi = f.samples.iter().cloned().fold(f64::NEG_INFINITY, f64::max);
+        let target = f.target.map(|t| format!("≤ {} {}", fmt_num(t), f.unit)).unwrap_or_else(|| "—".into());
+        let status = match f.met() {
+            Some(true) => "MET",
+            Some(false) => "MISSED",
+            None => "—",
+        };
+        println!("| {} | {} {} | {}…{} | {} | {} | {} |", f.label, fmt_num(f.value()), f.unit, fmt_num(lo), fmt_num(hi), f.samples.len(), target, status);
+    }
+    println!();
+
+    // One JSON line (no serde: keys and numbers only).
+    let num = |x: f64| if x.is_finite() { format!("{x:.6e}") } else { "null".into() };
+    let mut parts = Vec::new();
+    for f in &figs {
+        let met = match f.met() {
+            Some(b) => b.to_string(),
+            None => "null".into(),
+        };
+        parts.push(format!(
+            "\"{}\":{{\"value\":{},\"unit\":\"{}\",\"runs\":{},\"target\":{},\"met\":{}}}",
+            f.key,
+            num(f.value()),
+            f.unit,
+            f.samples.len(),
+            f.target.map(num).unwrap_or_else(|| "null".into()),
+            met
+        ));
+    }
+    let n_met = figs.iter().filter(|f| f.met() == Some(true)).count();
+    let n_missed = figs.iter().filter(|f| f.met() == Some(false)).count();
+    println!(
+        "{{\"bench\":\"fmu\",\"quick\":{quick},\"loadavg_start\":{},\"table2_max_abs_snr_dev_db\":{},\"met\":{n_met},\"missed\":{n_missed},\"figures\":{{{}}}}}",
+        load_start.unwrap_or_else(|| "null".into()),
+        num(snr_dev),
+        parts.join(",")
+    );
+}
