@@ -62,6 +62,20 @@ def test_table2_cell_matches_paper(table2, cell):
     assert table2["snr"][cell] == pytest.approx(study.PAPER_TABLE2[cell], abs=tol)
 
 
+def test_table2_agrees_with_the_rust_importer(table2):
+    """cargo test (run before pytest by scripts/test) co-simulates cells through the C ABI."""
+    record = study.ROOT / "target" / "table2_cells_rust_importer.csv"
+    if not record.exists():
+        pytest.fail(f"{record} missing: run cargo test --release -p fmu-modulator --test table2_cell first")
+    rows = [line.split(",") for line in record.read_text().splitlines()[1:]]
+    assert rows
+    for design, design_slip, slip, snr in rows:
+        i = next(k for k, d in enumerate(study.DESIGNS)
+                 if d[2]["ntf_design"] == int(design) and d[2].get("design_slip", float(design_slip)) == float(design_slip))
+        j = study.SLIPS.index(float(slip))
+        assert table2["snr"][i, j] == pytest.approx(float(snr), abs=0.05), (design, design_slip, slip)
+
+
 def test_table2_modulator_never_overloads(table2):
     assert not any(st["overload"] for st in table2["status"].values())
 

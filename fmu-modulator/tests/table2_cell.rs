@@ -51,10 +51,15 @@ fn table2_cells_through_the_c_abi() {
     let motor_lib = Library::load(&fmi_import::release_library("fmu_motor")).unwrap();
     // (design, design_slip, slip, paper's Table II value)
     let cells = [(1, 0.2, 0.043, 25.87), (2, 0.6, 0.2, 33.01)];
+    // Recorded for tests/test_study.py, which checks the fmpy co-simulation agrees (0.05 dB).
+    let record = std::path::Path::new(env!("CARGO_MANIFEST_DIR")).join("../target/table2_cells_rust_importer.csv");
+    let mut lines = String::from("ntf_design,design_slip,slip,snr_db\n");
     for (design, design_slip, slip, paper) in cells {
         let t0 = std::time::Instant::now();
         let snr = table2_cell(&modulator_lib, &motor_lib, design, design_slip, slip);
         println!("design {design} (σ_d {design_slip}) at σ {slip}: {snr:.3} dB (paper {paper}), {:?}", t0.elapsed());
         assert!((snr - paper).abs() < 0.6, "{snr} vs {paper}");
+        lines.push_str(&format!("{design},{design_slip},{slip},{snr:.9}\n"));
     }
+    std::fs::write(&record, lines).unwrap();
 }
