@@ -315,7 +315,9 @@ fn main() {
     let fmpy_processes = value("--fmpy-processes").unwrap_or_else(|| "?".into());
     let root = PathBuf::from(env!("CARGO_MANIFEST_DIR")).join("..");
     let dist = value("--dist").map(PathBuf::from).unwrap_or_else(|| root.join("dist"));
-    let reps = if quick { 5 } else { 11 };
+    // Many short runs (~1 ms each): on a shared machine a run that another process preempts is
+    // an outlier, and the median is taken over the runs that were not.
+    let reps = if quick { 21 } else { 101 };
     // `--only a,b`: run only the figures whose key starts with one of the prefixes (profiling).
     let only: Vec<String> = value("--only").map(|s| s.split(',').map(str::to_owned).collect()).unwrap_or_default();
     let want = |key: &str| only.is_empty() || only.iter().any(|p| key.starts_with(p.as_str()));
@@ -340,15 +342,15 @@ fn main() {
     };
 
     eprintln!("modulator");
-    push("modulator_delsig4_ns_per_tick", "modulator DELSIG 4, ns/tick in one 10⁶-tick doStep", &|| modulator_ticks_in_one_step(&mod_lib, Design::Delsig, 1_000_000, reps), "ns", Some(10.0));
-    push("modulator_fir8_ns_per_tick", "modulator FIR 8, ns/tick in one 10⁶-tick doStep", &|| modulator_ticks_in_one_step(&mod_lib, fir8, 1_000_000, reps), "ns", Some(10.0));
-    let calls = if quick { 200_000 } else { 1_000_000 };
+    push("modulator_delsig4_ns_per_tick", "modulator DELSIG 4, ns/tick in one 10⁵-tick doStep", &|| modulator_ticks_in_one_step(&mod_lib, Design::Delsig, 100_000, reps), "ns", Some(10.0));
+    push("modulator_fir8_ns_per_tick", "modulator FIR 8, ns/tick in one 10⁵-tick doStep", &|| modulator_ticks_in_one_step(&mod_lib, fir8, 100_000, reps), "ns", Some(10.0));
+    let calls = 20_000;
     push("modulator_delsig4_ns_per_call", "modulator DELSIG 4, set v_ref+doStep(1 tick)+get v_out", &|| modulator_one_tick_calls(&mod_lib, Design::Delsig, true, calls, reps), "ns", Some(60.0));
     push("modulator_fir8_ns_per_call", "modulator FIR 8, set v_ref+doStep(1 tick)+get v_out", &|| modulator_one_tick_calls(&mod_lib, fir8, true, calls, reps), "ns", Some(60.0));
     push("modulator_delsig4_ns_per_dostep", "modulator DELSIG 4, doStep(1 tick) alone", &|| modulator_one_tick_calls(&mod_lib, Design::Delsig, false, calls, reps), "ns", Some(60.0));
 
     eprintln!("motor");
-    let steps = if quick { 100_000 } else { 300_000 };
+    let steps = 10_000;
     push("motor_nonlinear_ns_per_step", "motor nonlinear, set v_abc+doStep(10 µs)", &|| motor_steps(&mot_lib, motor::motormodel::NONLINEAR, true, steps, reps), "ns", Some(150.0));
     push("motor_nonlinear_ns_per_dostep", "motor nonlinear, doStep(10 µs) alone", &|| motor_steps(&mot_lib, motor::motormodel::NONLINEAR, false, steps, reps), "ns", Some(150.0));
     push("motor_linearized_ns_per_step", "motor linearized, set v_abc+doStep(10 µs)", &|| motor_steps(&mot_lib, motor::motormodel::LINEARIZED, true, steps, reps), "ns", None);
@@ -358,18 +360,15 @@ fn main() {
     let ms = |v: Vec<f64>| v.into_iter().map(|x| x * 1e3).collect::<Vec<_>>();
     push("design_delsig4_ms", "DELSIG synthesizeNTF(4, 1000, opt 3, 1.5)", &|| ms(design_samples(&mod_lib, Design::Delsig, 5, 41, 1.0)), "ms", None);
     for (key, order, target) in [("design_fir8_ms", 8, 2.0), ("design_fir16_ms", 16, f64::NAN), ("design_fir32_ms", 32, 100.0), ("design_fir64_ms", 64, 2000.0)] {
-        // Slow designs: 3 runs (1 with --quick, or when one run takes more than 20 s).
-        let (min_reps, max_reps, budget) = match (order, quick) {
-            (64, true) => (1, 1, 0.0),
-            (64, false) | (32, true) => (3, 3, 0.0),
-            _ => (5, 41, if quick { 1.0 } else { 3.0 }),
-        };
+        // 5 to 41 runs within a 3 s budget (3 runs, 1 s with --quick); a design slower than
+        // 20 s is run once.
+        let (min_reps, max_reps, budget) = if quick { (3, 41, 1.0) } else { (5, 41, 3.0) };
         let label = format!("FIR order {order} design (σ 0.2)");
         let run = || {
             let d = Design::Fir { order, slip: 0.2 };
             let first = design_time(&mod_lib, d);
             let mut s = vec![first];
-            if first < 20.0 && max_reps > 1 {
+            if first < 20.0 {
                 s.extend(design_samples(&mod_lib, d, min_reps - 1, max_reps - 1, budget - first));
             }
             ms(s)

@@ -104,27 +104,48 @@ impl<M: CoSimModel> Instance<M> {
         Status::Error
     }
 
-    /// Legal-state check for a function; logs and answers Error otherwise.
+    /// Legal-state check for a function; logs and answers Error otherwise. Inlined with its
+    /// constant `allowed` list into every function (it runs on each fmi2Get/Set/DoStep); the
+    /// error path is out of line.
+    #[inline]
     fn require(&self, function: &str, allowed: &[Phase]) -> Result<(), Status> {
         if allowed.contains(&self.phase) {
             Ok(())
         } else {
-            Err(self.error(&format!("{function}: not allowed in state {:?}", self.phase)))
+            Err(self.state_error(function))
         }
     }
 
+    #[cold]
+    #[inline(never)]
+    fn state_error(&self, function: &str) -> Status {
+        self.error(&format!("{function}: not allowed in state {:?}", self.phase))
+    }
 
+    /// The variable of a value reference of type `ty`; the hot path is one bounds-checked
+    /// index and a type compare, the error path is out of line.
+    #[inline]
     fn lookup(&self, function: &str, vr: u32, ty: VarType) -> Result<&'static Variable, Status> {
-        let var = self.index.get(vr as usize).copied().flatten().map(|i| &M::VARIABLES[i as usize]);
-        match var {
-            Some(v) if v.ty == ty => Ok(v),
-            Some(v) => Err(self.error(&format!(
+        if let Some(&Some(i)) = self.index.get(vr as usize) {
+            let v = &M::VARIABLES[i as usize];
+            if v.ty == ty {
+                return Ok(v);
+            }
+        }
+        Err(self.lookup_error(function, vr, ty))
+    }
+
+    #[cold]
+    #[inline(never)]
+    fn lookup_error(&self, function: &str, vr: u32, ty: VarType) -> Status {
+        match self.index.get(vr as usize).copied().flatten().map(|i| &M::VARIABLES[i as usize]) {
+            Some(v) => self.error(&format!(
                 "{function}: value reference {vr} is {} of type {}, not {}",
                 v.name,
                 type_name(v.ty),
                 type_name(ty)
-            ))),
-            None => Err(self.error(&format!("{function}: unknown value reference {vr}"))),
+            )),
+            None => self.error(&format!("{function}: unknown value reference {vr}")),
         }
     }
 
@@ -327,10 +348,11 @@ impl<M: CoSimModel> Instance<M> {
         if let Err(s) = self.require("fmi2DoStep", &[Phase::StepComplete]) {
             return s;
         }
-        if !(h > 0.0 && h.is_finite()) {
+        // Two compares (`h.is_finite()` here compiled to a ~25-instruction classification).
+        if !(h > 0.0 && h < f64::INFINITY) {
             return self.error(&format!("fmi2DoStep: communicationStepSize must be finite and > 0, got {h}"));
         }
-        if !t.is_finite() || (t - self.time).abs() > TIME_TOLERANCE * self.time.abs().max(1.0) {
+        if !(t.abs() < f64::INFINITY) || (t - self.time).abs() > TIME_TOLERANCE * self.time.abs().max(1.0) {
             return self.error(&format!(
                 "fmi2DoStep: currentCommunicationPoint {t} does not continue the last step, which ended at {}",
                 self.time

@@ -19,6 +19,9 @@ pub struct Logger {
     instance_name: CString,
     categories: &'static [&'static str],
     enabled: Vec<bool>,
+    /// Index of `logCalls` in `categories`: `call` runs on every fmi2DoStep, so it tests one
+    /// flag instead of comparing category names.
+    calls: Option<usize>,
 }
 
 fn c_string(s: &str) -> CString {
@@ -35,7 +38,8 @@ impl Logger {
         logging_on: bool,
     ) -> Self {
         let enabled = categories.iter().map(|c| logging_on || *c == ERROR || *c == WARNING).collect();
-        Logger { callback, env, instance_name: c_string(instance_name), categories, enabled }
+        let calls = categories.iter().position(|c| *c == CALLS);
+        Logger { callback, env, instance_name: c_string(instance_name), categories, enabled, calls }
     }
 
     /// `fmi2SetDebugLogging`: no categories means all of them.
@@ -76,8 +80,9 @@ impl Logger {
         self.log(Status::Error, ERROR, message)
     }
 
+    #[inline]
     pub(crate) fn call(&self, message: impl FnOnce() -> String) {
-        if self.is_enabled(CALLS) {
+        if self.callback.is_some() && self.calls.is_some_and(|i| self.enabled[i]) {
             self.log(Status::Ok, CALLS, &message());
         }
     }

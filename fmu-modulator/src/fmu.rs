@@ -75,6 +75,33 @@ fn check_slip(name: &str, s: f64) -> Result<(), String> {
     }
 }
 
+/// Index of the first tick at or after the end of a step, `x` = (t + h − t_start)·fs: x
+/// rounded to the nearest integer if within `TICK_TOLERANCE` of it, else ⌈x⌉; 0 for x ≤ 0.
+///
+/// Same values as `x.round()` / `x.ceil()`, without their libm calls (baseline x86-64 has no
+/// SSE4.1 `roundsd`): this runs on every fmi2DoStep, and with one tick per step those calls
+/// were ~10 % of the call (callgrind, issue 6). For 0 < x < 9·10¹⁵ (2800 years at 100 kHz)
+/// `x as i64` truncates, which is floor for x > 0; where `x + 0.5` rounds up across
+/// an integer (x within an ulp below k + ½) both candidates are ½ away from x, so the
+/// tolerance test fails for either and ⌈x⌉ is returned, as with `round()`.
+#[inline]
+fn tick_end(x: f64) -> u64 {
+    if !(x > 0.0) {
+        return 0;
+    }
+    if x >= 9.0e15 {
+        // beyond 2⁵³ every f64 is an integer (and i64 would overflow at 2⁶³)
+        return x as u64;
+    }
+    // i64, not u64: one instruction each way on x86-64
+    let nearest = (x + 0.5) as i64;
+    if (x - nearest as f64).abs() < TICK_TOLERANCE {
+        return nearest as u64;
+    }
+    let floor = x as i64;
+    (if (floor as f64) < x { floor + 1 } else { floor }) as u64
+}
+
 /// The NTF for the design parameters (pure; errors name the parameter).
 fn design_ntf(d: &DesignInputs) -> Result<Ntf, String> {
     match d.design {
@@ -319,10 +346,7 @@ impl CoSimModel for DeltaSigmaModulator {
     fn do_step(&mut self, ctx: &Context, t: f64, h: f64) -> Result<(), String> {
         let Some(m) = self.modulator.as_mut() else { return Err("not initialized".into()) };
         // Ticks k with t_start + k/fs in [t, t + h), identified with a tolerance.
-        let x = (t + h - ctx.start_time) * self.fs;
-        let nearest = x.round();
-        let end = if (x - nearest).abs() < TICK_TOLERANCE { nearest } else { x.ceil() };
-        let end = end.max(0.0) as u64;
+        let end = tick_end((t + h - ctx.start_time) * self.fs);
         let scale = (self.levels - 1) as f64;
         let u = self.v_ref / self.v_full_scale * scale;
         let (mut sum, mut ticks) = (0.0, 0u64);
@@ -387,5 +411,39 @@ impl CoSimModel for DeltaSigmaModulator {
             self.modulator = Some(m);
         }
         Ok(())
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::{tick_end, TICK_TOLERANCE};
+
+    /// The definition `tick_end` replaces.
+    fn reference(x: f64) -> u64 {
+        let nearest = x.round();
+        let end = if (x - nearest).abs() < TICK_TOLERANCE { nearest } else { x.ceil() };
+        end.max(0.0) as u64
+    }
+
+    #[test]
+    fn tick_end_matches_round_and_ceil() {
+        let mut xs = vec![0.0, -0.0, -1e-12, 1e-12, -0.4, 0.4, 0.5, 0.49999999999999994, f64::NAN, -1.0, 1e15 + 0.3, 8.99e15 + 0.5, 9.0e15, 9.0e15 + 2.0, 1e17, 1e300, f64::INFINITY, f64::NEG_INFINITY];
+        for k in [0u64, 1, 2, 7, 99_999, 100_000, 1 << 20, 123_456_789_012] {
+            let kf = k as f64;
+            for d in [0.0, 0.5, -0.5, 0.25, -0.25, 0.999, -0.999, 0.9991, 0.0009, -0.0009, 0.001, -0.001, 1e-9, -1e-9] {
+                xs.push(kf + d);
+                xs.push(f64::from_bits((kf + d).to_bits().wrapping_add(1)));
+                xs.push(f64::from_bits((kf + d).to_bits().wrapping_sub(1)));
+            }
+        }
+        // accumulated communication points, as masters produce them
+        let (mut t, h) = (0.0f64, 1e-5);
+        for _ in 0..200_000 {
+            t += h;
+            xs.push(t * 100_000.0);
+        }
+        for x in xs {
+            assert_eq!(tick_end(x), reference(x), "x = {x:e}");
+        }
     }
 }
