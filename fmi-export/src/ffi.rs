@@ -501,7 +501,10 @@ pub unsafe fn unsupported<M: CoSimModel>(c: *mut c_void, function: &str, why: &s
     unsafe { with_instance::<M>(c, function, |inst| inst.error(&format!("{function}: not supported ({why})"))) }
 }
 
-const STATUS_PHASES: [Phase; 4] = [Phase::StepComplete, Phase::StepFailed, Phase::Terminated, Phase::Error];
+/// FMI 2.0 §4.2.4: the status functions may be called in stepComplete, stepInProgress,
+/// stepFailed and terminated (not in error, where the master may only inspect variables,
+/// restore a state, reset or free).
+const STATUS_PHASES: [Phase; 3] = [Phase::StepComplete, Phase::StepFailed, Phase::Terminated];
 
 fn status_allowed<M: CoSimModel>(inst: &Instance<M>, function: &str) -> Result<(), Status> {
     if STATUS_PHASES.contains(&inst.phase) {
@@ -511,21 +514,36 @@ fn status_allowed<M: CoSimModel>(inst: &Instance<M>, function: &str) -> Result<(
     }
 }
 
-/// fmi2GetStatus and fmi2GetIntegerStatus: nothing to report for a synchronous slave.
+/// fmi2GetStatus, fmi2GetIntegerStatus, fmi2GetStringStatus: nothing to report for a
+/// synchronous slave.
 ///
+/// # Safety
+/// FMI calling convention.
+unsafe fn status_not_available<M: CoSimModel>(c: *mut c_void, function: &str, kind: c_int) -> c_int {
+    // SAFETY: FMI calling convention.
+    unsafe {
+        with_instance::<M>(c, function, |inst| {
+            if let Err(s) = status_allowed(inst, function) {
+                return s;
+            }
+            inst.logger.log(Status::Discard, "logStatusWarning", &format!("{function}: status kind {kind} not available (no asynchronous step)"));
+            Status::Discard
+        })
+    }
+}
+
 /// # Safety
 /// FMI calling convention.
 pub unsafe fn get_status<M: CoSimModel>(c: *mut c_void, kind: c_int, _v: *mut c_int) -> c_int {
     // SAFETY: FMI calling convention.
-    unsafe {
-        with_instance::<M>(c, "fmi2GetStatus", |inst| {
-            if let Err(s) = status_allowed(inst, "fmi2GetStatus") {
-                return s;
-            }
-            inst.logger.log(Status::Discard, "logStatusWarning", &format!("fmi2GetStatus: status kind {kind} not available (no asynchronous step)"));
-            Status::Discard
-        })
-    }
+    unsafe { status_not_available::<M>(c, "fmi2GetStatus", kind) }
+}
+
+/// # Safety
+/// FMI calling convention.
+pub unsafe fn get_integer_status<M: CoSimModel>(c: *mut c_void, kind: c_int, _v: *mut c_int) -> c_int {
+    // SAFETY: FMI calling convention.
+    unsafe { status_not_available::<M>(c, "fmi2GetIntegerStatus", kind) }
 }
 
 /// fmi2GetRealStatus(fmi2LastSuccessfulTime).
@@ -576,5 +594,5 @@ pub unsafe fn get_boolean_status<M: CoSimModel>(c: *mut c_void, kind: c_int, v: 
 /// FMI calling convention.
 pub unsafe fn get_string_status<M: CoSimModel>(c: *mut c_void, kind: c_int, _v: *mut *const c_char) -> c_int {
     // SAFETY: FMI calling convention.
-    unsafe { get_status::<M>(c, kind, std::ptr::null_mut()) }
+    unsafe { status_not_available::<M>(c, "fmi2GetStringStatus", kind) }
 }

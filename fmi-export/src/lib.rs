@@ -277,7 +277,7 @@ macro_rules! export_fmi2 {
             }
             #[no_mangle]
             pub unsafe extern "C" fn fmi2GetIntegerStatus(c: *mut c_void, kind: c_int, v: *mut c_int) -> c_int {
-                ffi::get_status::<M>(c, kind, v)
+                ffi::get_integer_status::<M>(c, kind, v)
             }
             #[no_mangle]
             pub unsafe extern "C" fn fmi2GetBooleanStatus(c: *mut c_void, kind: c_int, v: *mut c_int) -> c_int {

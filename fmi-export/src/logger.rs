@@ -42,18 +42,21 @@ impl Logger {
         Logger { callback, env, instance_name: c_string(instance_name), categories, enabled, calls }
     }
 
-    /// `fmi2SetDebugLogging`: no categories means all of them.
+    /// `fmi2SetDebugLogging`: no categories means all of them. All or nothing: an unknown
+    /// category changes no category.
     pub(crate) fn set_categories(&mut self, on: bool, names: &[&str]) -> Result<(), String> {
         if names.is_empty() {
             self.enabled.iter_mut().for_each(|e| *e = on);
             return Ok(());
         }
+        let mut indices = Vec::with_capacity(names.len());
         for name in names {
             match self.categories.iter().position(|c| c == name) {
-                Some(i) => self.enabled[i] = on,
+                Some(i) => indices.push(i),
                 None => return Err(format!("unknown log category \"{name}\"; known: {}", self.categories.join(", "))),
             }
         }
+        indices.into_iter().for_each(|i| self.enabled[i] = on);
         Ok(())
     }
 

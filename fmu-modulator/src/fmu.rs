@@ -15,6 +15,9 @@ pub use md::{ntfdesign, vr, GUID, MODEL_IDENTIFIER, VARIABLES};
 const MOTOR_NAMES: [&str; 5] = ["motor_Rs", "motor_Rr", "motor_Ls", "motor_Lr", "motor_Lm"];
 /// Largest number of quantizer levels (beyond it a ΔΣ modulator is pointless).
 const MAX_LEVELS: i32 = 1 << 20;
+/// Largest clock: far beyond any drive's modulator, small enough that the prediction's
+/// bilinear transform stays finite (fs = 1e300 gave NaN) and that a step's tick count fits.
+const MAX_FS: f64 = 1e10;
 /// A tick at t_start + k/fs belongs to a step [t, t+h) when it is before t + h by more than
 /// this fraction of a clock period: masters accumulate `t += h`, and after 10⁶ steps of
 /// 10 µs the sum is off by ~1e-5 of a period (seen in the C-ABI test), growing with t.
@@ -59,6 +62,8 @@ pub struct DeltaSigmaModulator {
     // internal
     ntf: Option<(DesignInputs, Ntf)>,
     modulator: Option<Modulator>,
+    /// quantizer_levels, dither and seed the modulator was built with.
+    modulator_params: (u32, f64, i32),
     y_bound: f64,
     next_tick: u64,
 }
@@ -135,6 +140,10 @@ impl DeltaSigmaModulator {
     /// Linear-model prediction of the motor current SNR (SPEC §3).
     fn predict(&mut self, ntf: &Ntf) -> Result<(), String> {
         check_slip("eval_slip", self.eval_slip)?;
+        if !(self.eval_amplitude > 0.0) {
+            // 0 would predict an SNR of -inf dB; a negative amplitude is a typo.
+            return Err(format!("eval_amplitude: must be > 0, got {}", self.eval_amplitude));
+        }
         if !(self.eval_frequency >= 0.0 && self.eval_frequency < self.fs / 2.0) {
             return Err(format!("eval_frequency: must be in [0, fs/2), got {}", self.eval_frequency));
         }
@@ -189,6 +198,7 @@ impl CoSimModel for DeltaSigmaModulator {
             overload: false,
             ntf: None,
             modulator: None,
+            modulator_params: (2, 0.0, 0),
             y_bound: 0.0,
             next_tick: 0,
         }
@@ -305,8 +315,8 @@ impl CoSimModel for DeltaSigmaModulator {
     }
 
     fn calculate(&mut self, ctx: &Context) -> Result<(), String> {
-        if !(self.fs > 0.0) {
-            return Err(format!("fs: must be > 0, got {}", self.fs));
+        if !(self.fs > 0.0 && self.fs <= MAX_FS) {
+            return Err(format!("fs: must be in (0, {MAX_FS:e}] Hz, got {}", self.fs));
         }
         if !(self.v_full_scale > 0.0) {
             return Err(format!("v_full_scale: must be > 0, got {}", self.v_full_scale));
@@ -328,6 +338,7 @@ impl CoSimModel for DeltaSigmaModulator {
         self.ntf_json = ntf.to_json();
         let levels = self.levels as u32;
         self.modulator = Some(Modulator::new(&ntf.b, &ntf.a, levels, self.dither, self.seed)?);
+        self.modulator_params = (levels, self.dither, self.seed);
         // If every quantization error stayed within ±1 (no overload), |y| ≤ |u| + ‖h‖₁ − 1
         // with |u| ≤ L − 1; beyond (L − 1) + ‖h‖₁ the loop has left its stable regime.
         self.y_bound = (levels - 1) as f64 + impulse_l1_norm(&ntf.b, &ntf.a);
@@ -387,10 +398,20 @@ impl CoSimModel for DeltaSigmaModulator {
         w.u64(self.next_tick);
         w.f64(self.y_bound);
         match (&self.ntf, &self.modulator) {
-            (Some((_, ntf)), Some(m)) => {
+            (Some((inputs, ntf)), Some(m)) => {
+                // What `calculate` built, with the parameters it built it from: in
+                // initialization mode the parameters may have changed since (the next
+                // calculation then compares them with these).
                 w.bool(true);
+                write_design_inputs(w, inputs);
+                let (levels, dither, seed) = self.modulator_params;
+                w.i32(levels as i32);
+                w.f64(dither);
+                w.i32(seed);
                 w.f64s(&ntf.b);
                 w.f64s(&ntf.a);
+                w.f64s(&complex_parts(&ntf.zeros));
+                w.f64s(&complex_parts(&ntf.poles));
                 w.f64s(&m.state());
             }
             _ => w.bool(false),
@@ -402,16 +423,62 @@ impl CoSimModel for DeltaSigmaModulator {
         self.y_bound = r.f64()?;
         if r.bool()? {
             // The design is not redone: the saved coefficients are the design.
+            let corrupt = |e: String| format!("FMU state corrupt: {e}");
+            let inputs = read_design_inputs(r)?;
+            let (levels, dither, seed) = (r.i32()?, r.f64()?, r.i32()?);
             let (b, a) = (r.f64s()?, r.f64s()?);
-            let ntf = Ntf::from_ba(&b, &a).map_err(|e| format!("FMU state corrupt: {e}"))?;
-            let mut m = Modulator::new(&ntf.b, &ntf.a, self.levels.max(2) as u32, self.dither, self.seed)
-                .map_err(|e| format!("FMU state corrupt: {e}"))?;
+            Ntf::from_ba(&b, &a).map_err(corrupt)?; // validation: finite, b[0] = a[0], stable
+            let (zeros, poles) = (complex_values(&r.f64s()?)?, complex_values(&r.f64s()?)?);
+            let ntf = Ntf { b, a, zeros, poles };
+            let levels = u32::try_from(levels).map_err(|_| corrupt(format!("quantizer_levels {levels}")))?;
+            let mut m = Modulator::new(&ntf.b, &ntf.a, levels, dither, seed).map_err(corrupt)?;
             m.set_state(&r.f64s()?)?;
-            self.ntf = Some((self.design.clone(), ntf));
+            self.ntf = Some((inputs, ntf));
             self.modulator = Some(m);
+            self.modulator_params = (levels, dither, seed);
         }
         Ok(())
     }
+}
+
+fn write_design_inputs(w: &mut StateWriter, d: &DesignInputs) {
+    w.i32(d.design);
+    w.f64(d.fs);
+    w.i32(d.order);
+    w.f64(d.osr);
+    w.i32(d.opt);
+    w.f64(d.h_inf);
+    w.i32(d.fir_order);
+    w.f64(d.design_slip);
+    w.f64s(&d.motor);
+    w.str(&d.custom);
+}
+
+fn read_design_inputs(r: &mut StateReader) -> Result<DesignInputs, String> {
+    Ok(DesignInputs {
+        design: r.i32()?,
+        fs: r.f64()?,
+        order: r.i32()?,
+        osr: r.f64()?,
+        opt: r.i32()?,
+        h_inf: r.f64()?,
+        fir_order: r.i32()?,
+        design_slip: r.f64()?,
+        motor: r.f64s()?.try_into().map_err(|_| "FMU state corrupt: motor parameters".to_string())?,
+        custom: r.str()?,
+    })
+}
+
+/// [re, im, re, im, …]
+fn complex_parts(z: &[crate::tf::C64]) -> Vec<f64> {
+    z.iter().flat_map(|z| [z.re, z.im]).collect()
+}
+
+fn complex_values(v: &[f64]) -> Result<Vec<crate::tf::C64>, String> {
+    if v.len() % 2 != 0 || v.iter().any(|x| !x.is_finite()) {
+        return Err("FMU state corrupt: NTF zeros or poles".into());
+    }
+    Ok(v.chunks(2).map(|p| crate::tf::C64::new(p[0], p[1])).collect())
 }
 
 #[cfg(test)]

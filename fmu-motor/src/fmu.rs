@@ -32,6 +32,19 @@ pub struct InductionMotor {
 }
 
 impl InductionMotor {
+    /// The parameter checks of `calculate`: what the simulators' constructors require.
+    fn validate(&self) -> Result<(), String> {
+        self.params.validate()?;
+        if !(self.f_supply > 0.0) {
+            return Err(format!("f_supply: must be > 0, got {}", self.f_supply));
+        }
+        match self.model {
+            motormodel::NONLINEAR => Ok(()),
+            motormodel::LINEARIZED => validate_slip(self.slip),
+            m => Err(format!("model: must be 1 (nonlinear) or 2 (linearized), got {m}")),
+        }
+    }
+
     fn slip_actual(&self) -> f64 {
         physics::slip(self.params.poles, self.w_m, self.f_supply)
     }
@@ -171,17 +184,10 @@ impl CoSimModel for InductionMotor {
     }
 
     fn calculate(&mut self, ctx: &Context) -> Result<(), String> {
-        self.params.validate()?;
-        if !(self.f_supply > 0.0) {
-            return Err(format!("f_supply: must be > 0, got {}", self.f_supply));
-        }
+        self.validate()?;
         self.sim = Some(match self.model {
             motormodel::NONLINEAR => Sim::Nonlinear(NonlinearMotor::new(&self.params, self.w_m_start)),
-            motormodel::LINEARIZED => {
-                validate_slip(self.slip)?;
-                Sim::Linearized(LinearizedMotor::new(&self.params, self.slip))
-            }
-            m => return Err(format!("model: must be 1 (nonlinear) or 2 (linearized), got {m}")),
+            _ => Sim::Linearized(LinearizedMotor::new(&self.params, self.slip)),
         });
         self.update_outputs(None);
         ctx.info(&format!("{} motor ready", if self.model == motormodel::NONLINEAR { "nonlinear" } else { "linearized" }));
@@ -218,6 +224,15 @@ impl CoSimModel for InductionMotor {
     fn load_state(&mut self, r: &mut StateReader) -> Result<(), String> {
         let kind = r.i32()?;
         let s = if kind == 0 { Vec::new() } else { r.f64s()? };
+        let buildable = self.validate().is_ok() && (kind != 2 || validate_slip(self.slip).is_ok());
+        if kind != 0 && !buildable {
+            // Parameters that fail `calculate`'s checks, with a simulator: a state saved in
+            // initialization mode after parameters changed (the layer recalculates, and so
+            // rebuilds the simulator, before any step), or a forged buffer. The simulators'
+            // constructors must not see such parameters; stepping needs a new calculation.
+            self.sim = None;
+            return Ok(());
+        }
         self.sim = match (kind, s.len()) {
             (0, _) => None,
             (1, 5) => {

@@ -1,0 +1,318 @@
+//! Shared by the conformance tests: the two FMUs described for a test (GUID, inputs, outputs, a
+//! parameter that makes initialization fail), driving an instance into each state of the
+//! co-simulation state machine, a deterministic legal continuation to compare instances by, a
+//! seeded PRNG, a C-formatting logger and stderr capture.
+#![allow(dead_code)]
+
+use fmi_export::{Causality, VarType, Variable};
+use fmi_import::{Instance, Library, Log, ERROR, OK};
+use std::ffi::{CStr, CString};
+use std::os::raw::{c_char, c_int, c_void};
+use std::sync::Mutex;
+
+pub use fmi_import::CallbackFunctions;
+use fmu_modulator::fmu::vr as dvr;
+use fmu_motor::fmu::vr as mvr;
+
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+pub enum Kind {
+    Motor,
+    Modulator,
+}
+
+pub const KINDS: [Kind; 2] = [Kind::Motor, Kind::Modulator];
+
+const MOTOR_INPUTS: [u32; 4] = [mvr::V_A, mvr::V_B, mvr::V_C, mvr::LOAD_TORQUE];
+const MODULATOR_INPUTS: [u32; 1] = [dvr::V_REF];
+
+impl Kind {
+    pub fn crate_name(self) -> &'static str {
+        match self {
+            Kind::Motor => "fmu_motor",
+            Kind::Modulator => "fmu_modulator",
+        }
+    }
+    pub fn guid(self) -> &'static str {
+        match self {
+            Kind::Motor => fmu_motor::fmu::GUID,
+            Kind::Modulator => fmu_modulator::fmu::GUID,
+        }
+    }
+    pub fn other(self) -> Kind {
+        match self {
+            Kind::Motor => Kind::Modulator,
+            Kind::Modulator => Kind::Motor,
+        }
+    }
+    /// The generated variable table (from the model description XML).
+    pub fn variables(self) -> &'static [Variable] {
+        match self {
+            Kind::Motor => fmu_motor::fmu::VARIABLES,
+            Kind::Modulator => fmu_modulator::fmu::VARIABLES,
+        }
+    }
+    pub fn variable(self, vr: u32, ty: VarType) -> Option<&'static Variable> {
+        self.variables().iter().find(|v| v.vr == vr && v.ty == ty)
+    }
+    pub fn load(self) -> Library {
+        Library::load(&fmi_import::release_library(self.crate_name())).unwrap()
+    }
+    pub fn inputs(self) -> &'static [u32] {
+        match self {
+            Kind::Motor => &MOTOR_INPUTS,
+            Kind::Modulator => &MODULATOR_INPUTS,
+        }
+    }
+    /// Every Real output and calculated parameter.
+    pub fn real_outputs(self) -> Vec<u32> {
+        self.variables()
+            .iter()
+            .filter(|v| v.ty == VarType::Real && matches!(v.causality, Causality::Output | Causality::CalculatedParameter))
+            .map(|v| v.vr)
+            .collect()
+    }
+    pub fn step_size(self) -> f64 {
+        1e-5
+    }
+    /// Deterministic inputs for step k (a 50 Hz balanced supply, a sine reference); `scale`
+    /// distinguishes instances.
+    pub fn inputs_at(self, k: u64, scale: f64) -> Vec<f64> {
+        let t = k as f64 * self.step_size();
+        let w = 2.0 * std::f64::consts::PI * 50.0;
+        match self {
+            Kind::Motor => {
+                let tau = 2.0 * std::f64::consts::PI / 3.0;
+                let a = 320.0 * scale;
+                vec![a * (w * t).cos(), a * (w * t - tau).cos(), a * (w * t + tau).cos(), 0.5 * scale]
+            }
+            Kind::Modulator => vec![190.0 * scale * (w * t).sin()],
+        }
+    }
+    /// Sets a parameter value that `fmi2ExitInitializationMode` refuses (cheaply: no NTF
+    /// design runs for the modulator).
+    pub fn break_parameters(self, inst: &Instance) {
+        let s = match self {
+            Kind::Motor => inst.set_real(&[mvr::LM], &[0.46]),
+            Kind::Modulator => inst.set_real(&[dvr::FS], &[0.0]),
+        };
+        assert_eq!(s, OK);
+    }
+}
+
+/// The states of the FMI 2.0 co-simulation state machine an instance of a synchronous slave
+/// can be driven into (StepFailed is not reachable: a failing step goes to Error).
+#[derive(Clone, Copy, Debug, PartialEq, Eq, Hash)]
+pub enum State {
+    Instantiated,
+    InitializationMode,
+    StepComplete,
+    Terminated,
+    Error,
+}
+
+pub const STATES: [State; 5] = [State::Instantiated, State::InitializationMode, State::StepComplete, State::Terminated, State::Error];
+
+/// Steps taken before an instance counts as "StepComplete".
+pub const STEPS_BEFORE: u64 = 3;
+
+/// Drives a fresh instance into `state` by the shortest legal sequence.
+pub fn drive(kind: Kind, inst: &Instance, state: State) {
+    match state {
+        State::Instantiated => {}
+        State::InitializationMode => {
+            assert_eq!(inst.setup(0.0), OK);
+            assert_eq!(inst.enter_init(), OK);
+        }
+        State::StepComplete | State::Terminated => {
+            inst.initialize();
+            for k in 0..STEPS_BEFORE {
+                assert_eq!(inst.set_real(kind.inputs(), &kind.inputs_at(k, 1.0)), OK);
+                assert_eq!(inst.do_step(k as f64 * kind.step_size(), kind.step_size()), OK);
+            }
+            if state == State::Terminated {
+                assert_eq!(inst.terminate(), OK);
+            }
+        }
+        State::Error => {
+            kind.break_parameters(inst);
+            assert_eq!(inst.setup(0.0), OK);
+            assert_eq!(inst.enter_init(), OK);
+            assert_eq!(inst.exit_init(), ERROR);
+        }
+    }
+}
+
+/// Statuses and output bits of `n` steps from step `k0`.
+pub fn run_steps(kind: Kind, inst: &Instance, k0: u64, n: u64, scale: f64, out: &mut Vec<u64>) {
+    let outputs = kind.real_outputs();
+    let h = kind.step_size();
+    for k in k0..k0 + n {
+        out.push(inst.set_real(kind.inputs(), &kind.inputs_at(k, scale)) as u64);
+        out.push(inst.do_step(k as f64 * h, h) as u64);
+        match inst.get_real(&outputs) {
+            Ok(v) => out.extend(v.iter().map(|x| x.to_bits())),
+            Err(s) => out.push(1000 + s as u64),
+        }
+    }
+    if kind == Kind::Modulator {
+        out.push(match inst.get_boolean(&[dvr::OVERLOAD]) {
+            Ok(b) => b[0] as u64,
+            Err(s) => 1000 + s as u64,
+        });
+    }
+}
+
+/// A legal sequence from `state` to a few steps of simulation: what an instance in `state`
+/// produces from here, as statuses and output bits. Two instances in the same state must give
+/// identical sequences.
+pub fn continuation(kind: Kind, inst: &Instance, state: State) -> Vec<u64> {
+    let mut out = Vec::new();
+    let full = |out: &mut Vec<u64>| {
+        out.push(inst.setup(0.0) as u64);
+        out.push(inst.enter_init() as u64);
+        out.push(inst.exit_init() as u64);
+        run_steps(kind, inst, 0, 10, 1.0, out);
+    };
+    let observe = |out: &mut Vec<u64>| match inst.get_real(&kind.real_outputs()) {
+        Ok(v) => out.extend(v.iter().map(|x| x.to_bits())),
+        Err(s) => out.push(1000 + s as u64),
+    };
+    match state {
+        State::Instantiated => full(&mut out),
+        State::InitializationMode => {
+            observe(&mut out);
+            out.push(inst.exit_init() as u64);
+            run_steps(kind, inst, 0, 10, 1.0, &mut out);
+        }
+        State::StepComplete => run_steps(kind, inst, STEPS_BEFORE, 10, 1.0, &mut out),
+        State::Terminated | State::Error => {
+            observe(&mut out);
+            out.push(inst.reset() as u64);
+            full(&mut out);
+        }
+    }
+    out
+}
+
+/// SplitMix64: small, seeded, good enough to drive a fuzzer.
+pub struct Rng(u64);
+
+impl Rng {
+    pub fn new(seed: u64) -> Rng {
+        Rng(seed)
+    }
+    pub fn next_u64(&mut self) -> u64 {
+        self.0 = self.0.wrapping_add(0x9e37_79b9_7f4a_7c15);
+        let mut z = self.0;
+        z = (z ^ (z >> 30)).wrapping_mul(0xbf58_476d_1ce4_e5b9);
+        z = (z ^ (z >> 27)).wrapping_mul(0x94d0_49bb_1331_11eb);
+        z ^ (z >> 31)
+    }
+    /// Uniform in 0..n.
+    pub fn below(&mut self, n: usize) -> usize {
+        (self.next_u64() % n as u64) as usize
+    }
+    /// True with probability p.
+    pub fn chance(&mut self, p: f64) -> bool {
+        self.unit() < p
+    }
+    pub fn unit(&mut self) -> f64 {
+        (self.next_u64() >> 11) as f64 / (1u64 << 53) as f64
+    }
+    pub fn pick<'a, T>(&mut self, items: &'a [T]) -> &'a T {
+        &items[self.below(items.len())]
+    }
+}
+
+/// True if some logged message contains `needle` with the given status.
+pub fn logged(log: &Log, status: i32, needle: &str) -> bool {
+    log.lock().unwrap().iter().any(|e| e.status == status && e.message.contains(needle))
+}
+
+pub fn messages(log: &Log) -> Vec<String> {
+    log.lock().unwrap().iter().map(|e| format!("[{} {}] {}", e.status, e.category, e.message)).collect()
+}
+
+/// A logger that formats like a C master (fmpy's logger calls vsnprintf with the format and
+/// the arguments it is given): the message is whatever `snprintf(fmt, arg)` produces. On
+/// x86-64 System V the FMU's variadic call passes its first argument after the format in a
+/// register, exactly as this non-variadic callee receives it.
+pub unsafe extern "C" fn c_formatting_logger(env: *mut c_void, _name: *const c_char, status: c_int, _category: *const c_char, fmt: *const c_char, arg: *const c_char) {
+    let mut buf = vec![0u8; 8192];
+    // SAFETY: `fmt` is the FMU's NUL-terminated format; the one argument is a NUL-terminated
+    // string when the format is "%s" (what the contract requires); `buf` is large enough and
+    // snprintf truncates beyond it.
+    let n = unsafe { libc::snprintf(buf.as_mut_ptr() as *mut c_char, buf.len(), fmt, arg) };
+    buf.truncate(n.max(0) as usize);
+    // SAFETY: env is the Mutex<Vec<(i32, String)>> passed as componentEnvironment.
+    let log = unsafe { &*(env as *const Mutex<Vec<(i32, String)>>) };
+    log.lock().unwrap().push((status, String::from_utf8_lossy(&buf).into_owned()));
+}
+
+pub type CLog = Mutex<Vec<(i32, String)>>;
+
+pub fn c_callbacks(log: &CLog) -> CallbackFunctions {
+    CallbackFunctions {
+        logger: Some(c_formatting_logger),
+        allocate_memory: None,
+        free_memory: None,
+        step_finished: None,
+        component_environment: log as *const CLog as *mut c_void,
+    }
+}
+
+/// fmi2Instantiate with raw arguments (NULL allowed everywhere).
+pub fn instantiate_raw(lib: &Library, name: Option<&str>, fmu_type: c_int, guid: Option<&str>, callbacks: *const CallbackFunctions) -> *mut c_void {
+    let name = name.map(|s| CString::new(s).unwrap());
+    let guid = guid.map(|s| CString::new(s).unwrap());
+    let p = |s: &Option<CString>| s.as_ref().map_or(std::ptr::null(), |s| s.as_ptr());
+    // SAFETY: strings NUL-terminated or NULL; callbacks NULL or pointing to a live struct
+    // whose environment outlives the instance (the caller frees the instance before it).
+    unsafe { (lib.f.instantiate)(p(&name), fmu_type, p(&guid), std::ptr::null(), callbacks, 0, 0) }
+}
+
+static STDERR_LOCK: Mutex<()> = Mutex::new(());
+
+/// Runs `f` with file descriptor 2 redirected to a temporary file and returns what was written
+/// to it (the FMUs write there when they have no logger to use).
+pub fn capture_stderr<T>(f: impl FnOnce() -> T) -> (T, String) {
+    let _guard = STDERR_LOCK.lock().unwrap_or_else(|e| e.into_inner());
+    let path = std::env::temp_dir().join(format!("conformance-stderr-{}-{:?}", std::process::id(), std::thread::current().id()));
+    let cpath = CString::new(path.to_string_lossy().as_bytes()).unwrap();
+    // SAFETY: plain POSIX calls on descriptors this function owns; fd 2 is restored before
+    // returning.
+    let (saved, file) = unsafe {
+        let saved = libc::dup(2);
+        let file = libc::open(cpath.as_ptr(), libc::O_CREAT | libc::O_TRUNC | libc::O_WRONLY, 0o600);
+        assert!(saved >= 0 && file >= 0);
+        libc::dup2(file, 2);
+        (saved, file)
+    };
+    let r = f();
+    // SAFETY: as above.
+    unsafe {
+        libc::dup2(saved, 2);
+        libc::close(saved);
+        libc::close(file);
+    }
+    let text = std::fs::read_to_string(&path).unwrap_or_default();
+    let _ = std::fs::remove_file(&path);
+    (r, text)
+}
+
+pub fn c_string(p: *const c_char) -> String {
+    assert!(!p.is_null());
+    // SAFETY: a NUL-terminated string returned by the FMU.
+    unsafe { CStr::from_ptr(p) }.to_string_lossy().into_owned()
+}
+
+/// Environment variable as a number, with a default.
+pub fn env_usize(name: &str, default: usize) -> usize {
+    std::env::var(name).ok().and_then(|s| s.parse().ok()).unwrap_or(default)
+}
+
+/// True when running under valgrind (scripts/valgrind sets it): tests that exist only to bound
+/// time or to run long then shrink their work, never their checks.
+pub fn under_valgrind() -> bool {
+    std::env::var_os("CONFORMANCE_VALGRIND").is_some()
+}

@@ -1,0 +1,259 @@
+//! FMU state: get/set/serialize round trips across instances are bit-identical; truncated,
+//! corrupted and foreign buffers give fmi2Error; a buffer with a valid envelope but a broken
+//! payload is refused or restored consistently, never undefined behaviour.
+
+mod common;
+
+use common::*;
+use fmi_import::{Instance, ERROR, OK};
+use std::os::raw::{c_char, c_void};
+use std::ptr::null_mut;
+
+/// Parameters that make the internal state rich: the motor's nonlinear model with a load, the
+/// modulator's motor-aware FIR NTF with dither (its random generator is state too).
+fn configure(kind: Kind, inst: &Instance, variant: u32) {
+    match kind {
+        Kind::Motor => {
+            use fmu_motor::fmu::vr;
+            if variant % 2 == 1 {
+                assert_eq!(inst.set_integer(&[vr::MODEL], &[2]), OK);
+                assert_eq!(inst.set_real(&[vr::SLIP], &[0.05]), OK);
+            }
+        }
+        Kind::Modulator => {
+            use fmu_modulator::fmu::{ntfdesign, vr};
+            let design = if variant % 2 == 1 { ntfdesign::MOTOR_FIR } else { ntfdesign::DELSIG };
+            assert_eq!(inst.set_integer(&[vr::NTF_DESIGN, vr::QUANTIZER_LEVELS, vr::SEED], &[design, 3, 7]), OK);
+            assert_eq!(inst.set_real(&[vr::DITHER], &[0.05]), OK);
+        }
+    }
+}
+
+fn run(kind: Kind, inst: &Instance, k0: u64, n: u64) -> Vec<u64> {
+    let mut out = Vec::new();
+    run_steps(kind, inst, k0, n, 1.0, &mut out);
+    out
+}
+
+#[test]
+fn round_trips_across_instances_are_bit_identical() {
+    for kind in KINDS {
+        let lib = kind.load();
+        for variant in 0..2 {
+            let (a, _) = lib.instantiate("a", kind.guid(), false);
+            let a = a.unwrap();
+            configure(kind, &a, variant);
+            a.initialize();
+            run(kind, &a, 0, 200);
+            let saved = a.get_state().unwrap();
+            let bytes = a.serialize(&saved).unwrap();
+            let continued = run(kind, &a, 200, 300);
+
+            // Rewind a itself.
+            assert_eq!(a.set_state(&saved), OK);
+            assert_eq!(run(kind, &a, 200, 300), continued, "{kind:?} {variant}: rewound instance");
+
+            // The in-memory state into an instance in each state, with other parameters.
+            for s in STATES {
+                let (b, _) = lib.instantiate("b", kind.guid(), false);
+                let b = b.unwrap();
+                configure(kind, &b, variant + 1);
+                drive(kind, &b, s);
+                assert_eq!(b.set_state(&saved), OK, "{kind:?}: into {s:?}");
+                assert_eq!(run(kind, &b, 200, 300), continued, "{kind:?} {variant}: state set into an instance in {s:?}");
+            }
+            // The serialized bytes, deserialized by a fresh instance.
+            let (c, _) = lib.instantiate("c", kind.guid(), false);
+            let c = c.unwrap();
+            let restored = c.deserialize(&bytes).unwrap();
+            assert_eq!(c.serialize(&restored).unwrap(), bytes, "serialization is stable");
+            assert_eq!(c.set_state(&restored), OK);
+            assert_eq!(run(kind, &c, 200, 300), continued, "{kind:?} {variant}: deserialized");
+            // fmi2GetFMUstate into an existing state overwrites it.
+            let mut reused = c.get_state().unwrap();
+            // SAFETY: live instance and a state of this FMU.
+            assert_eq!(unsafe { (c.f().get_fmu_state)(c.c, &mut reused.0) }, OK);
+            assert_eq!(c.free_state(reused), OK);
+            assert_eq!(c.free_state(restored), OK);
+            assert_eq!(a.free_state(saved), OK);
+        }
+    }
+}
+
+fn saved_bytes(kind: Kind, inst: &Instance) -> Vec<u8> {
+    configure(kind, inst, 1);
+    inst.initialize();
+    run(kind, inst, 0, 20);
+    let s = inst.get_state().unwrap();
+    let b = inst.serialize(&s).unwrap();
+    assert_eq!(inst.free_state(s), OK);
+    b
+}
+
+/// DeSerialize must refuse `bytes`; the instance must go on unchanged.
+fn assert_refused(inst: &Instance, bytes: &[u8], log: &fmi_import::Log, what: &str) {
+    let before = log.lock().unwrap().len();
+    let mut s: *mut c_void = null_mut();
+    // SAFETY: live instance; `bytes` holds bytes.len() bytes.
+    let st = unsafe { (inst.f().deserialize_fmu_state)(inst.c, bytes.as_ptr() as *const c_char, bytes.len(), &mut s) };
+    assert_eq!(st, ERROR, "{what}");
+    assert!(s.is_null(), "{what}: no state is created");
+    let l = log.lock().unwrap();
+    assert!(l[before..].iter().any(|e| e.status == ERROR && e.message.starts_with("fmi2DeSerializeFMUstate: ")), "{what}: {:?}", &l[before..]);
+}
+
+#[test]
+fn truncated_corrupted_and_foreign_buffers_are_refused() {
+    for kind in KINDS {
+        let lib = kind.load();
+        let (inst, log) = lib.instantiate("s", kind.guid(), false);
+        let inst = inst.unwrap();
+        let bytes = saved_bytes(kind, &inst);
+        let expected = run(kind, &inst, 20, 50);
+        let restore_point = inst.deserialize(&bytes).unwrap();
+        assert_eq!(inst.set_state(&restore_point), OK);
+        for n in 0..bytes.len() {
+            assert_refused(&inst, &bytes[..n], &log, &format!("{kind:?} truncated to {n} of {}", bytes.len()));
+        }
+        let mut longer = bytes.clone();
+        longer.push(0);
+        assert_refused(&inst, &longer, &log, "one byte appended");
+        for i in 0..bytes.len() {
+            for flip in [0xffu8, 0x01, 0x80] {
+                let mut b = bytes.clone();
+                b[i] ^= flip;
+                assert_refused(&inst, &b, &log, &format!("{kind:?} byte {i} ^ {flip:#x}"));
+            }
+        }
+        // A buffer of the other FMU, and an in-memory state of the other FMU.
+        let other = kind.other().load();
+        let (o, _) = other.instantiate("o", kind.other().guid(), false);
+        let o = o.unwrap();
+        let foreign = saved_bytes(kind.other(), &o);
+        assert_refused(&inst, &foreign, &log, "foreign buffer");
+        assert!(logged(&log, ERROR, "FMU state belongs to another FMU"), "{:?}", messages(&log));
+        let foreign_state = o.get_state().unwrap();
+        assert_eq!(inst.set_state(&foreign_state), ERROR);
+        assert!(logged(&log, ERROR, "fmi2SetFMUstate: FMU state belongs to another FMU"));
+        assert_eq!(o.free_state(foreign_state), OK);
+        // None of this touched the instance.
+        assert_eq!(run(kind, &inst, 20, 50), expected, "{kind:?}");
+        assert_eq!(inst.free_state(restore_point), OK);
+    }
+}
+
+/// FNV-1a 64, as fmi-export seals states (its format is the contract under test here).
+fn fnv1a64(data: &[u8]) -> u64 {
+    data.iter().fold(0xcbf29ce484222325u64, |h, b| (h ^ *b as u64).wrapping_mul(0x100000001b3))
+}
+
+fn reseal(body: &mut [u8]) {
+    let n = body.len() - 8;
+    let sum = fnv1a64(&body[..n]);
+    body[n..].copy_from_slice(&sum.to_le_bytes());
+}
+
+#[test]
+fn a_forged_payload_with_a_valid_checksum_is_refused_or_restored_consistently() {
+    // Not corruption (the checksum catches that) but a buffer built to pass the envelope
+    // checks: each payload byte changed, checksum recomputed. The FMU must answer every one
+    // with OK or fmi2Error and stay usable.
+    for kind in KINDS {
+        let lib = kind.load();
+        let (inst, log) = lib.instantiate("forge", kind.guid(), false);
+        let inst = inst.unwrap();
+        let bytes = saved_bytes(kind, &inst);
+        let header = 8 + 4 + 8 + kind.guid().len() + 8;
+        // The envelope's format version, changed and resealed: refused by version.
+        let mut other_version = bytes.clone();
+        other_version[8..12].copy_from_slice(&2u32.to_le_bytes());
+        reseal(&mut other_version);
+        assert_refused(&inst, &other_version, &log, "format version 2");
+        assert!(logged(&log, ERROR, "fmi2DeSerializeFMUstate: FMU state format version 2, expected 1"), "{:?}", messages(&log));
+        let (mut accepted, mut refused) = (0, 0);
+        for i in header..bytes.len() - 8 {
+            let mut b = bytes.clone();
+            b[i] ^= 0x5a;
+            reseal(&mut b);
+            let Ok(st) = inst.deserialize(&b) else { panic!("{kind:?} byte {i}: the envelope is valid") };
+            let before = log.lock().unwrap().len();
+            match inst.set_state(&st) {
+                OK => {
+                    accepted += 1;
+                    // Whatever was restored, reading every variable must not crash (the
+                    // restored phase decides whether a read is allowed).
+                    for v in kind.variables() {
+                        let _ = match v.ty {
+                            fmi_export::VarType::Real => inst.get_real(&[v.vr]).err(),
+                            fmi_export::VarType::Integer => inst.get_integer(&[v.vr]).err(),
+                            fmi_export::VarType::Boolean => inst.get_boolean(&[v.vr]).err(),
+                            fmi_export::VarType::String => inst.get_string(&[v.vr]).err(),
+                        };
+                    }
+                }
+                s => {
+                    assert_eq!(s, ERROR, "{kind:?} byte {i}");
+                    assert!(log.lock().unwrap()[before..].iter().any(|e| e.status == ERROR && e.message.starts_with("fmi2SetFMUstate: ")), "{kind:?} byte {i}: {:?}", messages(&log));
+                    refused += 1;
+                }
+            }
+            assert_eq!(inst.free_state(st), OK);
+            assert_eq!(inst.reset(), OK);
+            // Validation, not a panic caught at the C boundary, must refuse a bad payload.
+            if let Some(e) = log.lock().unwrap().iter().find(|e| e.message.contains("internal error")) {
+                panic!("{kind:?} byte {i}: the FMU panicked restoring a forged state: {}", e.message);
+            }
+        }
+        println!("{kind:?}: forged payload bytes: {accepted} restored, {refused} refused");
+        // Still a working instance.
+        inst.initialize();
+        assert_eq!(inst.do_step(0.0, 1e-5), OK);
+    }
+}
+
+/// Parameter changes an instance in initialization mode can receive after `calculate` ran
+/// (a read of an output calculates): one the FMU accepts, one it refuses.
+fn changes(kind: Kind) -> [(&'static str, u32, i32); 2] {
+    match kind {
+        Kind::Motor => {
+            use fmu_motor::fmu::vr;
+            [("valid", vr::P, 2), ("invalid", vr::P, 3)]
+        }
+        Kind::Modulator => {
+            use fmu_modulator::fmu::vr;
+            [("valid", vr::ORDER, 2), ("invalid", vr::ORDER, 9)]
+        }
+    }
+}
+
+#[test]
+fn a_state_saved_in_initialization_mode_after_a_parameter_change_restores_that_change() {
+    // The restored instance must recalculate from the restored parameters, exactly as the
+    // instance the state was taken from, not reuse what was calculated before the change.
+    for kind in KINDS {
+        let lib = kind.load();
+        for (what, vr, value) in changes(kind) {
+            let (a, _) = lib.instantiate("a", kind.guid(), false);
+            let a = a.unwrap();
+            drive(kind, &a, State::InitializationMode);
+            assert!(a.get_real(&kind.real_outputs()).is_ok(), "calculates");
+            assert_eq!(a.set_integer(&[vr], &[value]), OK);
+            let saved = a.get_state().unwrap();
+            let (b, _) = lib.instantiate("b", kind.guid(), false);
+            let b = b.unwrap();
+            assert_eq!(b.set_state(&saved), OK);
+            let expected = if what == "valid" { OK } else { ERROR };
+            assert_eq!(a.exit_init(), expected, "{kind:?}, {what} change: the original instance");
+            assert_eq!(b.exit_init(), expected, "{kind:?}, {what} change: the restored instance must recalculate");
+            if expected == OK {
+                assert_eq!(run(kind, &b, 0, 50), run(kind, &a, 0, 50), "{kind:?}");
+                assert_eq!(b.get_string(&string_vars(kind)), a.get_string(&string_vars(kind)));
+            }
+            assert_eq!(a.free_state(saved), OK);
+        }
+    }
+}
+
+fn string_vars(kind: Kind) -> Vec<u32> {
+    kind.variables().iter().filter(|v| v.ty == fmi_export::VarType::String).map(|v| v.vr).collect()
+}
