@@ -107,6 +107,9 @@ fn tick_end(x: f64) -> u64 {
     (if (floor as f64) < x { floor + 1 } else { floor }) as u64
 }
 
+/// Bound on the work of one fmi2DoStep, so that an absurd step size fails instead of hanging.
+const MAX_TICKS_PER_STEP: u64 = 1 << 30;
+
 /// The NTF for the design parameters (pure; errors name the parameter).
 fn design_ntf(d: &DesignInputs) -> Result<Ntf, String> {
     match d.design {
@@ -358,6 +361,12 @@ impl CoSimModel for DeltaSigmaModulator {
         let Some(m) = self.modulator.as_mut() else { return Err("not initialized".into()) };
         // Ticks k with t_start + k/fs in [t, t + h), identified with a tolerance.
         let end = tick_end((t + h - ctx.start_time) * self.fs);
+        if end.saturating_sub(self.next_tick) > MAX_TICKS_PER_STEP {
+            return Err(format!(
+                "communicationStepSize {h} s spans {} clock ticks, more than the {MAX_TICKS_PER_STEP} one step may run (about 10 s of work); use shorter steps",
+                end - self.next_tick
+            ));
+        }
         let scale = (self.levels - 1) as f64;
         let u = self.v_ref / self.v_full_scale * scale;
         let (mut sum, mut ticks) = (0.0, 0u64);

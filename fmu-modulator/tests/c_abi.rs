@@ -161,3 +161,15 @@ fn custom_ntf_is_used_as_given_and_reported() {
     // (1 − z⁻¹)²/(1 − 0.5z⁻¹)² peaks at z = −1: 4/2.25.
     assert!((m.real(vr::NTF_PEAK_GAIN) - 4.0 / 2.25).abs() < 1e-9);
 }
+
+#[test]
+fn an_absurd_step_size_fails_instead_of_hanging() {
+    let lib = library();
+    let (m, log) = lib.instantiate("dsm", GUID, false);
+    let m = m.unwrap();
+    m.initialize();
+    let t0 = std::time::Instant::now();
+    assert_eq!(m.do_step(0.0, 1e300), ERROR);
+    assert!(t0.elapsed().as_secs_f64() < 1.0);
+    assert!(log.lock().unwrap().iter().any(|e| e.message.contains("communicationStepSize")));
+}

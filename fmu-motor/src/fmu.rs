@@ -9,6 +9,10 @@ mod md {
 }
 pub use md::{motormodel, vr, GUID, MODEL_IDENTIFIER, VARIABLES};
 
+/// Bound on the work of one fmi2DoStep of the nonlinear model, so that an absurd step size
+/// fails instead of hanging.
+const MAX_SUBSTEPS_PER_STEP: f64 = 1e8;
+
 enum Sim {
     Nonlinear(NonlinearMotor),
     Linearized(LinearizedMotor),
@@ -195,6 +199,12 @@ impl CoSimModel for InductionMotor {
     }
 
     fn do_step(&mut self, _ctx: &Context, _t: f64, h: f64) -> Result<(), String> {
+        if matches!(self.sim, Some(Sim::Nonlinear(_))) && h / physics::MAX_SUBSTEP > MAX_SUBSTEPS_PER_STEP {
+            return Err(format!(
+                "communicationStepSize {h} s needs more than {MAX_SUBSTEPS_PER_STEP} internal sub-steps of {} s (about 10 s of work); use shorter steps",
+                physics::MAX_SUBSTEP
+            ));
+        }
         let out = match &mut self.sim {
             Some(Sim::Nonlinear(m)) => m.step(self.v_abc, self.load_torque, h),
             Some(Sim::Linearized(m)) => m.step(self.v_abc, h),

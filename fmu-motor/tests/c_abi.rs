@@ -103,3 +103,21 @@ fn unphysical_parameters_are_refused_naming_the_parameter() {
     assert_eq!(inst.set_real(&[vr::RS], &[f64::NAN]), ERROR);
     assert!(log.lock().unwrap().iter().any(|e| e.message.contains("Rs: must be finite")));
 }
+
+#[test]
+fn an_absurd_step_size_fails_instead_of_hanging() {
+    let lib = library();
+    for model in [1, 2] {
+        let (m, log) = lib.instantiate("m", GUID, false);
+        let m = m.unwrap();
+        m.set_integer(&[vr::MODEL], &[model]);
+        m.initialize();
+        let t0 = std::time::Instant::now();
+        let status = m.do_step(0.0, 1e300);
+        assert!(t0.elapsed().as_secs_f64() < 1.0);
+        if model == 1 {
+            assert_eq!(status, ERROR);
+            assert!(log.lock().unwrap().iter().any(|e| e.message.contains("communicationStepSize")));
+        }
+    }
+}
