@@ -132,7 +132,6 @@ fn designs_that_cannot_be_solved_fail_clearly_and_in_time() {
 }
 
 #[test]
-#[ignore = "fails: a motor_fir design of order 48..64 takes 8 s (48) to 70-160 s (64) in fir.rs's SDP; run with --ignored once it is fast"]
 fn the_largest_fir_orders_design_in_time() {
     let lib = Kind::Modulator.load();
     let fir = |order: i32, h_inf: f64| vec![P::I(vr::NTF_DESIGN, ntfdesign::MOTOR_FIR), P::I(vr::FIR_ORDER, order), P::R(vr::H_INF, h_inf)];
