@@ -3,7 +3,7 @@
   fmiVersion="2.0"
   modelName="DeltaSigmaModulator"
   guid="@GUID@"
-  description="Delta-sigma modulator (pulse density modulation of one bridge leg) that designs its noise transfer function at initialization: DELSIG synthesizeNTF, the motor-aware FIR NTF of Callegari and Bizzarri (ICECS 2012) by semidefinite programming, or user coefficients"
+  description="Delta-sigma modulator (pulse density modulation of one bridge leg) that designs its noise transfer function at initialization: DELSIG synthesizeNTF, the motor-aware FIR NTF of Callegari and Bizzarri (ICECS 2012) by convex optimization, or user coefficients"
   generationTool="deltasigma-drive fmi-build"
   variableNamingConvention="flat"
   numberOfEventIndicators="0">
@@ -32,7 +32,7 @@
     <SimpleType name="NtfDesign">
       <Enumeration>
         <Item name="delsig" value="1" description="DELSIG synthesizeNTF(order, osr, opt, h_inf, 0)"/>
-        <Item name="motor_fir" value="2" description="FIR NTF of order fir_order minimizing the motor current noise at design_slip, peak gain h_inf (SDP)"/>
+        <Item name="motor_fir" value="2" description="FIR NTF of order fir_order minimizing the motor current noise at design_slip, peak gain h_inf (convex program, certified optimal)"/>
         <Item name="custom" value="3" description="Coefficients or zeros/poles given in ntf_custom"/>
       </Enumeration>
     </SimpleType>
