@@ -38,8 +38,7 @@ struct DesignInputs {
 }
 
 pub struct DeltaSigmaModulator {
-    // parameters
-    fs: f64,
+    // parameters (fs lives in `design`: the FIR weight depends on it)
     v_full_scale: f64,
     levels: i32,
     design: DesignInputs,
@@ -147,13 +146,13 @@ impl DeltaSigmaModulator {
             // 0 would predict an SNR of -inf dB; a negative amplitude is a typo.
             return Err(format!("eval_amplitude: must be > 0, got {}", self.eval_amplitude));
         }
-        if !(self.eval_frequency >= 0.0 && self.eval_frequency < self.fs / 2.0) {
+        if !(self.eval_frequency >= 0.0 && self.eval_frequency < self.design.fs / 2.0) {
             return Err(format!("eval_frequency: must be in [0, fs/2), got {}", self.eval_frequency));
         }
         let motor = motor_params(&self.design.motor);
         motor.validate(MOTOR_NAMES)?;
         let y = admittance(&motor, self.eval_slip);
-        let g = noise::noise_gain(&ntf.b, &ntf.a, &bilinear(&y, self.fs));
+        let g = noise::noise_gain(&ntf.b, &ntf.a, &bilinear(&y, self.design.fs));
         let w = 2.0 * std::f64::consts::PI * self.eval_frequency;
         let y_abs = drive_math::eval_s(&y, w).norm();
         self.noise_gain = g;
@@ -170,7 +169,6 @@ impl CoSimModel for DeltaSigmaModulator {
 
     fn new() -> Self {
         DeltaSigmaModulator {
-            fs: 0.0,
             v_full_scale: 0.0,
             levels: 2,
             design: DesignInputs {
@@ -210,7 +208,7 @@ impl CoSimModel for DeltaSigmaModulator {
     fn get_real(&self, r: u32) -> f64 {
         let d = &self.design;
         match r {
-            vr::FS => self.fs,
+            vr::FS => self.design.fs,
             vr::V_FULL_SCALE => self.v_full_scale,
             vr::OSR => d.osr,
             vr::H_INF => d.h_inf,
@@ -239,10 +237,7 @@ impl CoSimModel for DeltaSigmaModulator {
     fn set_real(&mut self, r: u32, x: f64) {
         let d = &mut self.design;
         match r {
-            vr::FS => {
-                self.fs = x;
-                d.fs = x;
-            }
+            vr::FS => d.fs = x,
             vr::V_FULL_SCALE => self.v_full_scale = x,
             vr::OSR => d.osr = x,
             vr::H_INF => d.h_inf = x,
@@ -318,8 +313,8 @@ impl CoSimModel for DeltaSigmaModulator {
     }
 
     fn calculate(&mut self, ctx: &Context) -> Result<(), String> {
-        if !(self.fs > 0.0 && self.fs <= MAX_FS) {
-            return Err(format!("fs: must be in (0, {MAX_FS:e}] Hz, got {}", self.fs));
+        if !(self.design.fs > 0.0 && self.design.fs <= MAX_FS) {
+            return Err(format!("fs: must be in (0, {MAX_FS:e}] Hz, got {}", self.design.fs));
         }
         if !(self.v_full_scale > 0.0) {
             return Err(format!("v_full_scale: must be > 0, got {}", self.v_full_scale));
@@ -360,7 +355,7 @@ impl CoSimModel for DeltaSigmaModulator {
     fn do_step(&mut self, ctx: &Context, t: f64, h: f64) -> Result<(), String> {
         let Some(m) = self.modulator.as_mut() else { return Err("not initialized".into()) };
         // Ticks k with t_start + k/fs in [t, t + h), identified with a tolerance.
-        let end = tick_end((t + h - ctx.start_time) * self.fs);
+        let end = tick_end((t + h - ctx.start_time) * self.design.fs);
         if end.saturating_sub(self.next_tick) > MAX_TICKS_PER_STEP {
             return Err(format!(
                 "communicationStepSize {h} s spans {} clock ticks, more than the {MAX_TICKS_PER_STEP} one step may run (about 10 s of work); use shorter steps",
@@ -390,7 +385,7 @@ impl CoSimModel for DeltaSigmaModulator {
                     self.overload = true;
                     ctx.warning(&format!(
                         "overload at t = {}: |y| = {ya:.3} exceeds the stability bound {:.3} (v_ref = {} V); the loop filter is reset on each overload",
-                        ctx.start_time + (self.next_tick - 1) as f64 / self.fs,
+                        ctx.start_time + (self.next_tick - 1) as f64 / self.design.fs,
                         self.y_bound,
                         self.v_ref
                     ));

@@ -353,25 +353,11 @@ mod tests {
 
     /// 9-tap FIR NTF: the order-4 DELSIG NTF's impulse response truncated (h[0] = 1).
     fn fir8() -> Vec<f64> {
+        // The first 9 impulse-response samples of the DELSIG NTF, used as an FIR NTF.
         let (b, a) = delsig4();
-        let mut h = vec![0.0; 9];
-        let mut x = [0.0; 9];
-        x[0] = 1.0;
-        for k in 0..9 {
-            let mut acc = 0.0;
-            for (i, bi) in b.iter().enumerate() {
-                if k >= i {
-                    acc += bi * x[k - i];
-                }
-            }
-            for (i, ai) in a.iter().enumerate().skip(1) {
-                if k >= i {
-                    acc -= ai * h[k - i];
-                }
-            }
-            h[k] = acc;
-        }
-        h
+        let mut impulse = vec![0.0; 9];
+        impulse[0] = 1.0;
+        filter(&b, &a, &impulse)
     }
 
     fn input(k: usize, amp: f64) -> f64 {
