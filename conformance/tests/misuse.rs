@@ -132,8 +132,16 @@ fn every_function_with_a_null_instance_gives_error() {
 // ---------------------------------------------------------------------------------------------
 // Every function in every state.
 
-#[derive(Clone, Copy, Debug, PartialEq, Eq, Hash)]
-enum Func {
+/// Declares the enum and the list of all its variants from one list of names.
+macro_rules! functions {
+    ($($f:ident,)*) => {
+        #[derive(Clone, Copy, Debug, PartialEq, Eq, Hash)]
+        enum Func { $($f,)* }
+        const FUNCS: &[Func] = &[$(Func::$f,)*];
+    };
+}
+
+functions! {
     SetDebugLogging,
     SetupExperiment,
     EnterInitializationMode,
@@ -165,42 +173,6 @@ enum Func {
     GetBooleanStatus,
     GetStringStatus,
 }
-
-const FUNCS: [Func; 30] = {
-    use Func::*;
-    [
-        SetDebugLogging,
-        SetupExperiment,
-        EnterInitializationMode,
-        ExitInitializationMode,
-        Terminate,
-        Reset,
-        GetReal,
-        GetInteger,
-        GetBoolean,
-        GetString,
-        SetReal,
-        SetInteger,
-        SetBoolean,
-        SetString,
-        GetFMUstate,
-        SetFMUstate,
-        FreeFMUstate,
-        SerializedFMUstateSize,
-        SerializeFMUstate,
-        DeSerializeFMUstate,
-        GetDirectionalDerivative,
-        SetRealInputDerivatives,
-        GetRealOutputDerivatives,
-        DoStep,
-        CancelStep,
-        GetStatus,
-        GetRealStatus,
-        GetIntegerStatus,
-        GetBooleanStatus,
-        GetStringStatus,
-    ]
-};
 
 /// The FMI 2.0 co-simulation state table (FMI 2.0.4 §4.2.4, as the Modelica Association's
 /// Reference FMUs encode it): in which states a function may be called.
@@ -358,7 +330,7 @@ fn every_function_in_every_state() {
             reference.insert(s, continuation(kind, &r, s));
         }
         for s in STATES {
-            for f in FUNCS {
+            for &f in FUNCS {
                 let (inst, log) = lib.instantiate("table", kind.guid(), false);
                 let inst = inst.unwrap();
                 drive(kind, &inst, s);
