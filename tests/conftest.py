@@ -1,8 +1,9 @@
-import pathlib
 import pytest
 
-ROOT = pathlib.Path(__file__).resolve().parent.parent
-DIST = ROOT / "dist"
+from drive_study.fmu import DIST, ROOT, fmu_names  # noqa: F401  (ROOT, DIST for the tests)
+
+#: the FMUs this repository builds (fmus.txt)
+MODELS = tuple(fmu_names())
 
 
 def fmu_path(name):

@@ -1,5 +1,5 @@
 """Tables I and II a second way, outside the co-simulation and without the motor FMU (numpy only,
-no scripts/study.py): the yardstick of tests/test_study.py.
+no drive_study): the yardstick of tests/test_study.py.
 
 * Table II: the modulator FMU alone records its bitstream at h = 1/fs (v_ref = 190·sin(2π·50·t),
   every parameter of the paper's cell set explicitly, so a wrong default or a wrong parameter in
@@ -17,17 +17,17 @@ Filtering is the zero-state response, computed exactly as the convolution with t
 samples of the impulse response (by FFT): for an input that starts at k = 0 no truncation is
 involved.
 """
-import ctypes
 import json
 import math
 import multiprocessing
 import shutil
 
 import numpy as np
-from fmpy import extract, read_model_description
-from fmpy.fmi2 import FMU2Slave, fmi2Real, fmi2True, fmi2ValueReference
+from fmpy.fmi2 import fmi2Real, fmi2True, fmi2ValueReference
 
-# The paper's cell, stated here, independently of scripts/study.py.
+from drive_study.fmu import FmuFile
+
+# The paper's cell, stated here, independently of the drive_study package.
 FS = 1e5
 H = 1e-5                # one modulator tick per step
 N = 120_000             # 1.2 s
@@ -40,8 +40,8 @@ MODULATOR_COMMON = {"fs": FS, "v_full_scale": V_FULL_SCALE, "quantizer_levels": 
                     "h_inf": 1.5, **{f"motor_{k}": v for k, v in MOTOR.items()}}
 #: design key -> modulator parameters (DELSIG synthesizeNTF(4, 1000, 3, 1.5); FIR order 8)
 DESIGNS = {
-    "standard": {**MODULATOR_COMMON, "ntf_design": 1, "order": 4, "osr": 1000.0, "opt": 3},
-    **{f"fir_{s}": {**MODULATOR_COMMON, "ntf_design": 2, "fir_order": 8, "design_slip": s}
+    "delsig": {**MODULATOR_COMMON, "ntf_design": 1, "order": 4, "osr": 1000.0, "opt": 3},
+    **{f"motor_fir_{s}": {**MODULATOR_COMMON, "ntf_design": 2, "fir_order": 8, "design_slip": s}
        for s in (0.043, 0.2, 0.6)},
 }
 SLIPS = (0.043, 0.2, 0.6)
@@ -110,13 +110,13 @@ def zoh_average_impulse_response(slip, n=N, h=H):
     lam = np.real(lam)
     g = np.zeros(n)
     k = np.arange(1, n)
-    for i, l in enumerate(lam):
-        r = (n0 + n1 * l) / (d2 * (l - lam[1 - i]))
-        x = l * h
+    for i, pole in enumerate(lam):
+        r = (n0 + n1 * pole) / (d2 * (pole - lam[1 - i]))
+        x = pole * h
         i1 = h * (math.expm1(x) / x)          # ∫₀^h e^{λτ} dτ
         i2 = h * h * _phi2(x)                 # ∫₀^h ∫₀^τ e^{λs} ds dτ
         g[0] += r * i2 / h                    # average over the step in which the pulse is on
-        g[1:] += r * (i1 / h) * np.exp(l * h * (k - 1)) * i1
+        g[1:] += r * (i1 / h) * np.exp(pole * h * (k - 1)) * i1
     return g
 
 
@@ -144,31 +144,18 @@ def reference_voltage(n=N):
 
 
 class Modulator:
-    """One extracted DeltaSigmaModulator.fmu; instances with parameters set by name."""
+    """One extracted DeltaSigmaModulator.fmu (opened by the package's FMU access, the one place
+    that loads FMUs; everything computed from its outputs is this module's own)."""
 
     def __init__(self, path):
-        self.path = str(path)
-        self.md = read_model_description(self.path)
-        self.unzipdir = extract(self.path)
-        self.vars = {v.name: v for v in self.md.modelVariables}
+        self.file = FmuFile(path)
+        self.vars = self.file.vars
 
     def close(self):
-        shutil.rmtree(self.unzipdir, ignore_errors=True)
+        shutil.rmtree(self.file.unzipdir, ignore_errors=True)
 
     def instance(self, params):
-        fmu = FMU2Slave(guid=self.md.guid, unzipDirectory=self.unzipdir,
-                        modelIdentifier=self.md.coSimulation.modelIdentifier, instanceName="independent")
-        fmu.instantiate()
-        fmu.setupExperiment(startTime=0.0)
-        for name, value in params.items():
-            v = self.vars[name]
-            {"Real": lambda: fmu.setReal([v.valueReference], [float(value)]),
-             "Integer": lambda: fmu.setInteger([v.valueReference], [int(value)]),
-             "Boolean": lambda: fmu.setBoolean([v.valueReference], [bool(value)]),
-             "String": lambda: fmu.setString([v.valueReference], [str(value)])}[v.type]()
-        fmu.enterInitializationMode()
-        fmu.exitInitializationMode()
-        return fmu
+        return self.file.instantiate("independent", params)
 
     def bitstream(self, params, v_ref):
         """v_out after each one-tick step, v_ref[k] set before the step at t = k·h."""

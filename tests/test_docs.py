@@ -40,10 +40,10 @@ import sys
 import zipfile
 
 import pytest
+from conftest import MODELS
 
 ROOT = pathlib.Path(__file__).resolve().parent.parent
 DIST = ROOT / "dist"
-MODELS = ("DeltaSigmaModulator", "InductionMotor", "ThreePhaseSource")
 TIMEOUT_S = 300
 
 CLAIM = re.compile(r"^\s*print\(.*\)\s*#\s*about\s+(?P<n>[-+]?\d+(?:\.(?P<frac>\d+))?)(?![\d.eE])")

@@ -1,4 +1,4 @@
-"""The FMI 3.0 FMUs (SPEC §10): dist/fmi3/<Name>.fmu from the same model code and the same XML
+"""The FMI 3.0 FMUs: dist/fmi3/<Name>.fmu from the same model code and the same XML
 source as the FMI 2.0 ones.
 
 - fmpy's validator finds no problem; the description has the FMI 2.0 FMU's variables with the
@@ -21,7 +21,7 @@ import zipfile
 
 import numpy as np
 import pytest
-
+from conftest import MODELS
 from fmpy import extract, read_model_description
 from fmpy.fmi1 import FMICallException
 from fmpy.fmi2 import FMU2Slave
@@ -30,7 +30,7 @@ from fmpy.validation import validate_fmu
 
 ROOT = pathlib.Path(__file__).resolve().parent.parent
 DIST = ROOT / "dist"
-NAMES = ("InductionMotor", "DeltaSigmaModulator", "ThreePhaseSource")
+NAMES = MODELS
 TYPES = {"Real": "Float64", "Integer": "Int32", "Boolean": "Boolean", "String": "String"}
 
 

@@ -14,7 +14,7 @@ both masters drop them and run the defaults silently.
 
 `fmutool -input X.fmu -check` must report no error for every FMU in dist/ (and dist/fmi3/).
 
-dist/ssp/Table2Cell.ssp and dist/ssp/ThreePhaseDrive.ssp (scripts/build-ssp.py) must validate
+dist/ssp/Table2Cell.ssp and dist/ssp/ThreePhaseDrive.ssp (drive_study.ssp) must validate
 against the SSP 1.0 schema, load and run 0.1 s in libcosim (`from_ssp_file`), Ecos and
 fmpy.ssp, with every parameter of the SSD's set read back as stated (libcosim, Ecos) and the same
 currents in all three (Table2Cell).
@@ -35,6 +35,7 @@ import time
 
 import numpy as np
 import pytest
+from conftest import MODELS
 from fmpy import extract, read_model_description
 from fmpy.fmi2 import FMU2Slave
 
@@ -52,7 +53,7 @@ DESIGN_SLIP = SLIP = 0.6
 TOL_A = 1e-12
 V_REF = AMPLITUDE * np.sin(2.0 * np.pi * FREQUENCY * (np.arange(N_STEPS) * H))
 
-INSTALL_HINT = "run scripts/setup (it installs scripts/requirements.txt into .venv)"
+INSTALL_HINT = "run scripts/setup (it installs the package's dev dependencies, pyproject.toml, into .venv)"
 
 
 def require(module, extra=""):
@@ -311,9 +312,9 @@ def test_table2_cell_matches_fmpy_jacobi(master):
 # (b) fmu-manipulation-toolbox: `fmutool -input X.fmu -check` on every FMU in dist/
 # ---------------------------------------------------------------------------------------------
 def dist_fmus():
-    found = sorted(DIST.glob("*.fmu")) + sorted(DIST.glob("fmi3/*.fmu"))
-    return [pytest.param(p, id=str(p.relative_to(DIST))) for p in found] or \
-        [pytest.param(None, id="no-fmu-in-dist")]
+    """Every FMU of fmus.txt, FMI 2.0 and 3.0 (None for one that is missing: a failure)."""
+    paths = [DIST / f"{n}.fmu" for n in MODELS] + [DIST / "fmi3" / f"{n}.fmu" for n in MODELS]
+    return [pytest.param(p if p.exists() else None, id=str(p.relative_to(DIST))) for p in paths]
 
 
 def fmutool_command():
@@ -327,7 +328,7 @@ def fmutool_command():
 @pytest.mark.parametrize("path", dist_fmus())
 def test_fmutool_check(path):
     if path is None:
-        pytest.fail(f"no .fmu in {DIST}: run scripts/build-fmus first", pytrace=False)
+        pytest.fail(f"an FMU of fmus.txt is missing in {DIST}: run scripts/build-fmus first", pytrace=False)
     cmd = fmutool_command() + ["-input", str(path), "-check"]
     run = subprocess.run(cmd, capture_output=True, text=True, timeout=120)
     out = run.stdout + run.stderr
@@ -340,7 +341,7 @@ def test_fmutool_check(path):
 
 
 # ---------------------------------------------------------------------------------------------
-# SSP: dist/ssp/Table2Cell.ssp and dist/ssp/ThreePhaseDrive.ssp (scripts/build-ssp.py)
+# SSP: dist/ssp/Table2Cell.ssp and dist/ssp/ThreePhaseDrive.ssp (drive_study.ssp)
 # ---------------------------------------------------------------------------------------------
 SSP_NAMES = ("Table2Cell", "ThreePhaseDrive")
 SSP_STEPS = 10_000            # 0.1 s at h = 1e-5
@@ -354,7 +355,7 @@ MOTOR_PARAMETERS = ("Rs", "Rr", "Ls", "Lr", "Lm")
 def ssp_path(name):
     p = DIST / "ssp" / f"{name}.ssp"
     if not p.exists():
-        pytest.fail(f"{p} missing: run scripts/build-fmus (it runs scripts/build-ssp.py)", pytrace=False)
+        pytest.fail(f"{p} missing: run scripts/build-fmus (it runs drive_study.ssp)", pytrace=False)
     return str(p)
 
 
@@ -474,8 +475,8 @@ def ssp_run(master, name):
                 sim.free()
                 shutil.rmtree(tmp, ignore_errors=True)
         else:  # fmpy.ssp: Jacobi as well, but it does not apply the SSD's own ParameterBindings
-            from fmpy.ssp.ssd import Parameter, ParameterSet
             from fmpy.ssp.simulation import simulate_ssp
+            from fmpy.ssp.ssd import Parameter, ParameterSet
             ps = ParameterSet(name="default")
             for c, p_ in params.items():
                 for p, (vtype, value) in p_.items():

@@ -1,5 +1,6 @@
 """DeltaSigmaModulator.fmu through fmpy: conformance, defaults, the designs' reported NTF."""
 import json
+
 import numpy as np
 import pytest
 from fmpy import simulate_fmu
@@ -24,7 +25,7 @@ def test_simulates_with_defaults(modulator_fmu):
     (3, {"ntf_custom": '{"b":[1,-2,1],"a":[1,-1.2,0.4]}'}),
 ])
 def test_reported_ntf_is_realizable_and_peak_gain_is_consistent(modulator_fmu, design, start):
-    from fmpy import read_model_description, extract
+    from fmpy import extract, read_model_description
     from fmpy.fmi2 import FMU2Slave
     md = read_model_description(modulator_fmu)
     vr = {v.name: v.valueReference for v in md.modelVariables}

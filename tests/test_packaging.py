@@ -1,22 +1,19 @@
-"""The .fmu archives: layout, self-contained binaries (SPEC §2), GUID agreement."""
+"""The .fmu archives: layout, self-contained binaries, GUID agreement."""
 import pathlib
 import re
 import subprocess
 import zipfile
+
 import pytest
+from conftest import MODELS, fmu_path
 
 ALLOWED = {"linux-vdso.so.1", "libc.so.6", "libm.so.6", "libpthread.so.0", "libdl.so.2",
            "librt.so.1", "ld-linux-x86-64.so.2", "libgcc_s.so.1"}
 
 
-# model identifier -> the conftest fixture giving its .fmu
-FIXTURES = {"InductionMotor": "motor_fmu", "DeltaSigmaModulator": "modulator_fmu",
-            "ThreePhaseSource": "source_fmu"}
-
-
-@pytest.mark.parametrize("name", list(FIXTURES))
-def test_layout_and_self_contained_binary(name, tmp_path, request):
-    fmu = request.getfixturevalue(FIXTURES[name])
+@pytest.mark.parametrize("name", MODELS)
+def test_layout_and_self_contained_binary(name, tmp_path):
+    fmu = fmu_path(name)
     with zipfile.ZipFile(fmu) as z:
         names = set(z.namelist())
         assert {"modelDescription.xml", f"binaries/linux64/{name}.so", "documentation/index.html"} <= names

@@ -1,4 +1,4 @@
-"""The paper's Tables I and II through the FMUs (fmpy), with the shared code of scripts/study.py.
+"""The paper's Tables I and II through the FMUs (fmpy), with the drive_study package.
 
 Each cell is held three ways, each a test per cell so that a failure names it:
   * to an independent computation outside the co-simulation (tests/independent_model.py): Table II
@@ -6,26 +6,25 @@ Each cell is held three ways, each a test per cell so that a failure names it:
     step average: 1e-9 dB; the paper's bilinear Ŷ(z): 0.01 dB), Table I from g by quadrature;
   * to its recorded value (tests/pinned_cells.csv, tolerance from its measured spread), so that
     any change of a number is a decision;
-  * to the paper (the report's tolerances, scripts/study.py) and the paper's conclusions.
+  * to the paper (the report's tolerances, drive_study.paper) and the paper's conclusions.
 Table II is co-simulated once per session; fmpy and the Rust importer must agree to 1e-9 dB."""
 import csv
 import math
 import pathlib
-import sys
 
+import independent_model as ref
 import numpy as np
 import pytest
 
-HERE = pathlib.Path(__file__).resolve().parent
-sys.path.insert(0, str(HERE.parent / "scripts"))
-sys.path.insert(0, str(HERE))
-import independent_model as ref  # noqa: E402
-import readme_table  # noqa: E402
-import study  # noqa: E402
+from drive_study import coupling, paper, readme_table, tables
+from drive_study.fmu import ROOT
+from drive_study.response import admittance_eq2, fmu_admittance, ntf_response
 
-CELLS = [(i, j) for i in range(len(study.DESIGNS)) for j in range(len(study.SLIPS))]
-cell_id = lambda c: f"{study.DESIGNS[c[0]][0]}@{study.SLIPS[c[1]]}"  # noqa: E731
-key_of = lambda c: (study.DESIGNS[c[0]][0], study.SLIPS[c[1]])  # noqa: E731
+HERE = pathlib.Path(__file__).resolve().parent
+
+CELLS = [(i, j) for i in range(len(paper.DESIGNS)) for j in range(len(paper.SLIPS))]
+cell_id = lambda c: f"{paper.DESIGNS[c[0]][0]}@{paper.SLIPS[c[1]]}"  # noqa: E731
+key_of = lambda c: (paper.DESIGNS[c[0]][0], paper.SLIPS[c[1]])  # noqa: E731
 
 
 def _pins():
@@ -39,12 +38,12 @@ PINS = _pins()
 
 @pytest.fixture(scope="session")
 def table1(modulator_fmu):
-    return study.table1(modulator_fmu)
+    return tables.table1(modulator_fmu)
 
 
 @pytest.fixture(scope="session")
 def table2(modulator_fmu, motor_fmu):
-    return study.table2(modulator_fmu, motor_fmu, processes=2, keep_traces=(), progress=False)
+    return tables.table2(modulator_fmu, motor_fmu, processes=2, keep_traces=(), progress=False)
 
 
 @pytest.fixture(scope="session")
@@ -62,20 +61,20 @@ def independent_modulator(modulator_fmu):
 @pytest.fixture(scope="session")
 def rust_importer_cells():
     """cargo test (run before pytest by scripts/test) co-simulates the 12 cells through the C ABI."""
-    record = study.ROOT / "target" / "table2_cells_rust_importer.csv"
+    record = ROOT / "target" / "table2_cells_rust_importer.csv"
     if not record.exists():
         pytest.fail(f"{record} missing: run cargo test --release -p fmu-modulator --test table2_cell first")
     out = {}
     with open(record, newline="") as fh:
         for r in csv.DictReader(fh):
-            key = "standard" if int(r["ntf_design"]) == 1 else f"fir_{float(r['design_slip'])}"
+            key = "delsig" if int(r["ntf_design"]) == 1 else f"motor_fir_{float(r['design_slip'])}"
             out[(key, float(r["slip"]))] = float(r["snr_db"])
     return out
 
 
 def test_the_study_computes_the_cells_of_the_reference():
-    assert [d[0] for d in study.DESIGNS] == list(ref.DESIGNS)
-    assert tuple(study.SLIPS) == ref.SLIPS
+    assert [d[0] for d in paper.DESIGNS] == list(ref.DESIGNS)
+    assert tuple(paper.SLIPS) == ref.SLIPS
     assert set(PINS) == {(t, k, s) for t in ("I", "II") for k in ref.DESIGNS for s in ref.SLIPS}
 
 
@@ -83,7 +82,7 @@ def test_the_study_computes_the_cells_of_the_reference():
 @pytest.mark.parametrize("slip", ref.SLIPS)
 def test_reference_model_is_consistent(slip):
     """Its bilinear coefficients are Ŷ(e^{jω}) = Y(j·2fs·tan(ω/2)); its impulse responses have
-    Y(0) as DC gain; it matches eq. (2) as scripts/study.py evaluates it."""
+    Y(0) as DC gain; it matches eq. (2) as drive_study.response evaluates it."""
     w = np.linspace(0.0, math.pi * (1 - 1e-3), 4001)
     (b, a), z = ref.bilinear_coefficients(slip), np.exp(-1j * w)
     np.testing.assert_allclose(np.polyval(b[::-1], z) / np.polyval(a[::-1], z), ref.yhat_on_circle(w, slip), rtol=1e-9)
@@ -91,14 +90,14 @@ def test_reference_model_is_consistent(slip):
     assert np.sum(ref.bilinear_impulse_response(slip)) == pytest.approx(y0, rel=1e-9)
     assert np.sum(ref.zoh_average_impulse_response(slip)) == pytest.approx(y0, rel=1e-9)
     f = np.logspace(0, 4.5, 20)
-    np.testing.assert_allclose(ref.y_of_s(2j * np.pi * f, slip), study.admittance_eq2(f, slip), rtol=1e-12)
+    np.testing.assert_allclose(ref.y_of_s(2j * np.pi * f, slip), admittance_eq2(f, slip), rtol=1e-12)
 
 
 # --- Table I ---------------------------------------------------------------------------------
 @pytest.mark.parametrize("cell", CELLS, ids=cell_id)
 def test_table1_cell_matches_paper(table1, cell):
     ours = table1["paper_convention"][cell]
-    assert ours == pytest.approx(study.PAPER_TABLE1[cell], abs=study.TOL_TABLE1)
+    assert ours == pytest.approx(paper.PAPER_TABLE1[cell], abs=paper.TOL_TABLE1)
 
 
 @pytest.mark.parametrize("cell", CELLS, ids=cell_id)
@@ -128,7 +127,7 @@ def test_table1_cell_equals_independent_noise_gain(table1, independent_modulator
 def test_table1_best_of_each_column_on_diagonal_of_rows_2_to_4(table1):
     t = table1["paper_convention"]
     for j in range(3):
-        assert int(np.argmax(t[1:, j])) == j, f"column σ={study.SLIPS[j]}: {t[1:, j]}"
+        assert int(np.argmax(t[1:, j])) == j, f"column σ={paper.SLIPS[j]}: {t[1:, j]}"
 
 
 def test_table1_optimized_rows_beat_standard_by_3_db(table1):
@@ -140,7 +139,7 @@ def test_ntfs_respect_h_inf(table1):
     for key, peak in table1["peak_gain"].items():
         assert peak == pytest.approx(1.5, abs=1e-6), key
         f = np.linspace(0, 50e3, 20001)
-        assert np.max(np.abs(study.ntf_response(table1["ntf"][key], f))) <= 1.5 + 1e-6, key
+        assert np.max(np.abs(ntf_response(table1["ntf"][key], f))) <= 1.5 + 1e-6, key
 
 
 # --- Table II --------------------------------------------------------------------------------
@@ -170,7 +169,7 @@ def test_table2_cell_is_pinned(table2, cell):
 
 @pytest.mark.parametrize("cell", CELLS, ids=cell_id)
 def test_table2_cell_matches_paper(table2, cell):
-    assert table2["snr"][cell] == pytest.approx(study.PAPER_TABLE2[cell], abs=study.paper_tolerance_table2(*cell))
+    assert table2["snr"][cell] == pytest.approx(paper.PAPER_TABLE2[cell], abs=paper.paper_tolerance_table2(*cell))
 
 
 @pytest.mark.parametrize("cell", CELLS, ids=cell_id)
@@ -193,34 +192,33 @@ def test_table2_optimized_rows_beat_standard_by_0_8_db_at_low_slips(table2):
 def test_table2_design_slip_0_6_row_is_best_in_every_column(table2):
     t = table2["snr"]
     for j in range(3):
-        assert t[3, j] >= np.max(t[:, j]) - 0.05, f"column σ={study.SLIPS[j]}: {t[:, j]}"
+        assert t[3, j] >= np.max(t[:, j]) - 0.05, f"column σ={paper.SLIPS[j]}: {t[:, j]}"
 
 
 # --- the README's results table ----------------------------------------------------------------
 def test_readme_results_table_is_generated_from_the_cells(table1, table2, tmp_path):
-    """README.md's table is what scripts/readme_table.py makes of this session's CSVs."""
-    study.write_table1_csv(tmp_path / "table1.csv", table1)
-    study.write_table2_csv(tmp_path / "table2.csv", table2)
+    """README.md's table is what drive_study.readme_table makes of this session's CSVs."""
+    tables.write_table1_csv(tmp_path / "table1.csv", table1)
+    tables.write_table2_csv(tmp_path / "table2.csv", table2)
     block = readme_table.render(tmp_path / "table1.csv", tmp_path / "table2.csv")
-    readme = (study.ROOT / "README.md").read_text(encoding="utf-8")
-    assert readme_table.current_block(readme) == block, "run scripts/reproduce (or scripts/readme_table.py)"
+    readme = (ROOT / "README.md").read_text(encoding="utf-8")
+    assert readme_table.current_block(readme) == block, "run scripts/reproduce (or python -m drive_study.readme_table)"
 
 
 # --- Fig. 2 source ---------------------------------------------------------------------------
-@pytest.mark.parametrize("slip", study.SLIPS)
+@pytest.mark.parametrize("slip", paper.SLIPS)
 def test_fmu_linearized_admittance_is_eq2(motor_fmu, slip):
     f = np.logspace(0, np.log10(50e3), 50)
-    y, info = study.fmu_admittance(motor_fmu, slip, f)
-    np.testing.assert_allclose(np.abs(y), np.abs(study.admittance_eq2(f, slip)), rtol=1e-8)
+    y, info = fmu_admittance(motor_fmu, slip, f)
+    np.testing.assert_allclose(np.abs(y), np.abs(admittance_eq2(f, slip)), rtol=1e-8)
     assert info["hankel_singular_values"][2] < 1e-12  # two states per phase
 
 
-# --- Coupling (scripts/coupling.py) ------------------------------------------------------------
+# --- Coupling (drive_study.coupling) -----------------------------------------------------------
 def test_coupling_at_one_tick_is_the_table2_cell(table2):
     """The general-step loop, at h = 1/fs, is the Table II loop: same cell to 1e-9 dB, and the
     one-tick run's block averages hide the ripple (the SNR rises with the block length)."""
-    import coupling
-    out = coupling.run_steps("fir_0.6", 0.6, 1.0)
+    out = coupling.run_steps("motor_fir_0.6", 0.6, 1.0)
     assert out["snr_db"] == pytest.approx(table2["snr"][3, 2], abs=1e-9)
     blocks = [out["block_snr_db"][k] for k in (2, 3, 10)]
     assert out["snr_db"] < blocks[0] < blocks[1] < blocks[2], blocks

@@ -1,6 +1,6 @@
 """scripts/sweep (design sweeps on Dask): a 2 × 2 sweep on a LocalCluster of 2 workers.
 
-* the DELSIG cell at σ = 0.2 equals study.py's own Table II functions for that cell
+* the DELSIG cell at σ = 0.2 equals the study's own Table II functions for that cell
   (simulate_fed / simulate_ideal / snr_db with the same n_steps and skip) to 1e-9 dB;
 * infeasible designs (h_inf = 1.0000001: DELSIG's pole iteration fails; the FIR design with
   the band zero is infeasible, since b₀ = 1 and a unit-circle zero force max|NTF| > 1 + 1e-7)
@@ -16,16 +16,16 @@ import math
 import pathlib
 import shutil
 import subprocess
-import sys
 import xml.etree.ElementTree as ET
 import zipfile
 
 import pytest
 
+from drive_study import fmu, tables
+from drive_study.paper import snr_db
+
 ROOT = pathlib.Path(__file__).resolve().parent.parent
 SWEEP = ROOT / "scripts" / "sweep"
-sys.path.insert(0, str(ROOT / "scripts"))
-import study  # noqa: E402
 
 SECONDS, SKIP, FS = 0.05, 0.01, 100e3
 N_STEPS, K_START = int(round(SECONDS * FS)), int(round(SKIP * FS))
@@ -36,7 +36,7 @@ COLUMNS = ("ntf_design order osr h_inf fir_order design_slip band_zero levels fs
 
 
 def sweep(*args, timeout=300):
-    p = subprocess.run([sys.executable, str(SWEEP), *map(str, args)], cwd=ROOT,
+    p = subprocess.run([str(SWEEP), *map(str, args)], cwd=ROOT,
                        capture_output=True, text=True, timeout=timeout)
     assert p.returncode == 0, f"scripts/sweep {' '.join(map(str, args))}\n{p.stdout}\n{p.stderr}"
     return p
@@ -58,17 +58,17 @@ def open_vars(fmu):
     return {v.name for v in read_model_description(str(fmu)).modelVariables}
 
 
-def fmu_message(fmu, params, capsys):
+def fmu_message(path, params, capsys):
     """The FMU's own error message when `params` fail at initialization ('' if they do not):
-    study.FmuFile instantiates with fmpy's default logger, which prints '[ERROR] <message>'."""
+    drive_study's FmuFile instantiates with fmpy's default logger, which prints '[ERROR] <message>'."""
     capsys.readouterr()
     try:
-        inst = study.open_fmu(str(fmu)).instantiate("check", params)
+        inst = fmu.open_fmu(str(path)).instantiate("check", params)
     except Exception:
-        lines = [l for l in capsys.readouterr().out.splitlines() if l.startswith("[ERROR] ")]
+        lines = [line for line in capsys.readouterr().out.splitlines() if line.startswith("[ERROR] ")]
         assert lines, "the FMU failed without an error message"
         return lines[-1][len("[ERROR] "):].strip()
-    study.close(inst)
+    fmu.close(inst)
     return ""
 
 
@@ -106,23 +106,23 @@ def test_sweep_2x2_matches_study_errors_and_resume(fmus, tmp_path, capsys):
     # the DELSIG cell at σ = 0.2 is the study's own Table II cell
     d = cell["delsig", 1.5]
     assert d["error"] == ""
-    i, _, status = study.simulate_fed(mod, motor, {"ntf_design": 1}, 0.2, N_STEPS)
-    i_ref = study.simulate_ideal(motor, 0.2, N_STEPS)
-    assert abs(float(d["snr_db"]) - study.snr_db(i, i_ref, K_START)) <= 1e-9
+    i, _, status = tables.simulate_fed(mod, motor, {"ntf_design": "delsig"}, 0.2, N_STEPS)
+    i_ref = tables.simulate_ideal(motor, 0.2, N_STEPS)
+    assert abs(float(d["snr_db"]) - snr_db(i, i_ref, K_START)) <= 1e-9
     assert float(d["switching_rate"]) == status["switching_rate"]
     assert float(d["y_peak"]) == status["y_peak"]
     assert d["overload"] == str(status["overload"])
-    pred = study.predict(mod, {"ntf_design": 1}, 0.2)["predicted_snr_db"]
+    pred = tables.predict(mod, {"ntf_design": "delsig"}, 0.2)["predicted_snr_db"]
     assert float(d["predicted_snr_db"]) == pred
 
     # infeasible designs: the row carries the FMU's message, no results
-    msg = fmu_message(mod, {"ntf_design": 1, "h_inf": 1.0000001}, capsys)
+    msg = fmu_message(mod, {"ntf_design": "delsig", "h_inf": 1.0000001}, capsys)
     assert msg.startswith("fmi2ExitInitializationMode: h_inf:")
     assert cell["delsig", 1.0000001]["error"] == msg
     assert cell["delsig", 1.0000001]["snr_db"] == ""
     fir_bad, fir_ok = cell["motor_fir", 1.0000001], cell["motor_fir", 1.5]
     if has_band_zero(mod):
-        msg = fmu_message(mod, {"ntf_design": 2, "fir_band_zero": True, "h_inf": 1.0000001}, capsys)
+        msg = fmu_message(mod, {"ntf_design": "motor_fir", "fir_band_zero": True, "h_inf": 1.0000001}, capsys)
         assert msg.startswith("fmi2ExitInitializationMode: h_inf:") and "infeasible" in msg
         assert fir_bad["error"] == msg and fir_bad["snr_db"] == ""
         assert fir_ok["error"] == "" and math.isfinite(float(fir_ok["snr_db"]))
@@ -189,7 +189,7 @@ def test_band_zero_not_supported(fmus, tmp_path):
 
 
 def test_help_documents_every_option():
-    p = subprocess.run([sys.executable, str(SWEEP), "--help"], capture_output=True, text=True,
+    p = subprocess.run([str(SWEEP), "--help"], capture_output=True, text=True,
                        timeout=120)
     assert p.returncode == 0
     for opt in ("--ntf", "--order", "--osr", "--h-inf", "--fir-order", "--design-slip", "--band-zero",

@@ -1,52 +1,50 @@
 """The three-phase study's building blocks through the FMUs, in short runs: the floating
 neutral, the band zero's exact fundamental, a Table III cell pinned and reproducible."""
 import math
-import pathlib
-import sys
 
 import numpy as np
 import pytest
 
-sys.path.insert(0, str(pathlib.Path(__file__).resolve().parent.parent / "scripts"))
-import study  # noqa: E402
-import three_phase as tp  # noqa: E402
+from drive_study import fmu
+from drive_study import three_phase as tp
+from drive_study.paper import H, snr_db
 
 
 def test_three_phase_currents_sum_to_zero_with_a_floating_neutral(motor_fmu, modulator_fmu):
     """The nonlinear motor projects the legs with the power-invariant Clarke transform, so the
     zero sequence of the bitstreams (large: three binary legs) carries no current."""
-    legs = tp._Legs({"ntf_design": 2, "design_slip": 0.2})
-    f = study.open_fmu(motor_fmu)
-    m = f.instantiate("m", {"model": 1, "start_voltage": tp.V_PEAK, "load_torque": 1.366})
+    legs = tp._Legs({"ntf_design": "motor_fir", "design_slip": 0.2})
+    f = fmu.open_fmu(motor_fmu)
+    m = f.instantiate("m", {"model": "nonlinear", "start_voltage": tp.V_PEAK, "load_torque": 1.366})
     u = tp.commands(2000)
     worst, peak = 0.0, 0.0
     try:
         for k in range(2000):
-            v = legs.step(k * tp.H, u[k])
+            v = legs.step(k * H, u[k])
             m.setReal([f.vr["v_a"], f.vr["v_b"], f.vr["v_c"]], v)
-            m.doStep(k * tp.H, tp.H)
+            m.doStep(k * H, H)
             i = m.getReal([f.vr["i_a"], f.vr["i_b"], f.vr["i_c"]])
             worst, peak = max(worst, abs(sum(i))), max(peak, max(abs(x) for x in i))
     finally:
         legs.close()
-        study.close(m)
+        fmu.close(m)
     assert worst < 1e-12 * peak, (worst, peak)
 
 
 def test_the_band_zero_carries_the_exact_fundamental_and_a_plain_fir_does_not():
-    assert tp.legs_fundamental_gain({"ntf_design": 2, "design_slip": 0.2, "fir_band_zero": True}) == pytest.approx(1.0, abs=1e-5)
-    assert tp.legs_fundamental_gain({"ntf_design": 2, "design_slip": 0.2}) > 1.004
-    assert tp.legs_fundamental_gain({"ntf_design": 1}) == pytest.approx(1.0, abs=1e-5)
+    assert tp.legs_fundamental_gain({"ntf_design": "motor_fir", "design_slip": 0.2, "fir_band_zero": True}) == pytest.approx(1.0, abs=1e-5)
+    assert tp.legs_fundamental_gain({"ntf_design": "motor_fir", "design_slip": 0.2}) > 1.004
+    assert tp.legs_fundamental_gain({"ntf_design": "delsig"}) == pytest.approx(1.0, abs=1e-5)
 
 
-CELL = {"ntf_design": 2, "design_slip": 0.2}
+CELL = {"ntf_design": "motor_fir", "design_slip": 0.2}
 N, K0 = 20_000, 5_000  # 0.2 s, SNR over [0.05, 0.2) s
 
 
 def _cell():
     run = tp.run_drive(CELL, tp._constant(5.08), N)
     ref_i, _ = tp.run_reference(tp._constant(5.08), N)
-    return tp.snr_db(run["i"], ref_i, K0, N), tp.snr_db(run["i"], ref_i, K0, N, remove_fundamental=True), run
+    return snr_db(run["i"], ref_i, K0, N), snr_db(run["i"], ref_i, K0, N, remove_fundamental=True), run
 
 
 def test_a_table3_cell_is_reproducible_and_pinned():
@@ -61,7 +59,7 @@ def test_a_table3_cell_is_reproducible_and_pinned():
 
 
 def test_windowed_snr_covers_the_run():
-    i_ref = np.sin(np.arange(40_000) * 2 * math.pi * 50 * tp.H)
+    i_ref = np.sin(np.arange(40_000) * 2 * math.pi * 50 * H)
     run = {"i": i_ref * 1.001}
     w = tp.windowed_snr(run, {"i": i_ref})
     assert len(w) == 7 and all(s == pytest.approx(60.0, abs=1e-6) for _, s in w)

@@ -78,21 +78,18 @@ fn table2_cell(
     10.0 * (signal / noise).log10()
 }
 
-/// (design key, slip) -> (value, tolerance) of the Table II rows of tests/pinned_cells.csv.
-fn pinned_table2() -> Vec<(String, f64, f64, f64)> {
-    let path = Path::new(env!("CARGO_MANIFEST_DIR")).join("../tests/pinned_cells.csv");
+/// The Table II rows of a repository CSV whose columns are `table,design,slip,value…`:
+/// (design key, slip, the values after the slip).
+fn table2_rows(relative: &str, columns: usize) -> Vec<(String, f64, Vec<f64>)> {
+    let path = Path::new(env!("CARGO_MANIFEST_DIR")).join(relative);
     let text = std::fs::read_to_string(&path).unwrap_or_else(|e| panic!("{}: {e}", path.display()));
     let mut out = Vec::new();
     for line in text.lines().filter(|l| !l.starts_with('#')).skip(1) {
         let f: Vec<&str> = line.split(',').collect();
-        assert_eq!(f.len(), 5, "{}: {line:?}", path.display());
+        assert_eq!(f.len(), columns, "{}: {line:?}", path.display());
         if f[0] == "II" {
-            out.push((
-                f[1].to_string(),
-                f[2].parse().unwrap(),
-                f[3].parse().unwrap(),
-                f[4].parse().unwrap(),
-            ));
+            let values = f[3..].iter().map(|v| v.parse().unwrap()).collect();
+            out.push((f[1].to_string(), f[2].parse().unwrap(), values));
         }
     }
     out
@@ -103,14 +100,15 @@ fn table2_cells_through_the_c_abi() {
     let modulator_lib = Library::load(&fmi_import::release_library("fmu_modulator")).unwrap();
     let motor_lib = Library::load(&fmi_import::release_library("fmu_motor")).unwrap();
     let slips = [0.043, 0.2, 0.6];
-    // (key, ntf_design, design_slip, paper's Table II row)
+    // (key, ntf_design, design_slip)
     let rows = [
-        ("standard", 1, 0.2, [25.87, 30.73, 36.39]),
-        ("fir_0.043", 2, 0.043, [28.04, 31.97, 35.39]),
-        ("fir_0.2", 2, 0.2, [28.16, 32.67, 37.18]),
-        ("fir_0.6", 2, 0.6, [28.26, 33.01, 38.21]),
+        ("delsig", modulator::ntfdesign::DELSIG, 0.2),
+        ("motor_fir_0.043", modulator::ntfdesign::MOTOR_FIR, 0.043),
+        ("motor_fir_0.2", modulator::ntfdesign::MOTOR_FIR, 0.2),
+        ("motor_fir_0.6", modulator::ntfdesign::MOTOR_FIR, 0.6),
     ];
-    let pins = pinned_table2();
+    let pins = table2_rows("../tests/pinned_cells.csv", 5);
+    let paper = table2_rows("../paper/tables.csv", 4);
     assert_eq!(
         pins.len(),
         12,
@@ -125,7 +123,7 @@ fn table2_cells_through_the_c_abi() {
         Path::new(env!("CARGO_MANIFEST_DIR")).join("../target/table2_cells_rust_importer.csv");
     let mut lines = String::from("ntf_design,design_slip,slip,snr_db\n");
     let mut failures = Vec::new();
-    for (key, design, design_slip, paper) in rows {
+    for (key, design, design_slip) in rows {
         for (j, &slip) in slips.iter().enumerate() {
             let snr = table2_cell(
                 &modulator_lib,
@@ -135,18 +133,24 @@ fn table2_cells_through_the_c_abi() {
                 slip,
                 &i_refs[j],
             );
-            let (_, _, pinned, tol) = pins
+            let (_, _, pin) = pins
                 .iter()
                 .find(|p| p.0 == key && p.1 == slip)
                 .unwrap_or_else(|| panic!("tests/pinned_cells.csv: no Table II cell {key}@{slip}"));
+            let (pinned, tol) = (pin[0], pin[1]);
+            let (_, _, printed) = paper
+                .iter()
+                .find(|p| p.0 == key && p.1 == slip)
+                .unwrap_or_else(|| panic!("paper/tables.csv: no Table II cell {key}@{slip}"));
+            let paper_db = printed[0];
             println!(
                 "{key:>9} at σ {slip:<5}: {snr:.6} dB, pinned {pinned:.6} (Δ {:+.1e}, tol {tol:e}); paper {:.2} (Δ {:+.3})",
                 snr - pinned,
-                paper[j],
-                snr - paper[j]
+                paper_db,
+                snr - paper_db
             );
             // NaN is a failure too
-            if (snr - pinned).abs().is_nan() || (snr - pinned).abs() > *tol {
+            if (snr - pinned).abs().is_nan() || (snr - pinned).abs() > tol {
                 failures.push(format!("{key}@{slip}: {snr} dB, pinned {pinned} ± {tol}"));
             }
             // Shortest round-trip representation: the fmpy side compares to 1e-9 dB.

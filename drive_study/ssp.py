@@ -1,4 +1,3 @@
-#!/usr/bin/env python3
 """Builds the SSP 1.0 systems of the paper's cell and of the three-phase drive from the FMUs in dist/:
 
   dist/ssp/Table2Cell.ssp       source (190 V, 50 Hz, phase -pi/2: v_ref = 190 sin(2 pi 50 t))
@@ -26,8 +25,8 @@ these masters: libcosim 0.0.6 and Ecos 0.7.2 read only component-level Parameter
 system-level parameter connectors, no ParameterMapping, no `prefix`), so each binding carries
 the values; the generator guarantees they are equal.
 
-Usage: python3 scripts/build-ssp.py [--dist dist] [--out dist/ssp] [--motor Rs=17.7,Lm=0.4425]
-Standard library only (runs before the .venv exists). Checks every parameter and connector
+Usage: python -m drive_study.ssp [--dist dist] [--out dist/ssp] [--motor Rs=17.7,Lm=0.4425]
+Standard library only. Checks every parameter and connector
 against the FMU's modelDescription.xml (name, type, causality) before writing.
 """
 import argparse
@@ -106,7 +105,7 @@ def ssd_text(name, description, components, connections, stop_time, variables):
          '    xmlns:ssd="http://ssp-standard.org/SSP1/SystemStructureDescription"',
          '    xmlns:ssv="http://ssp-standard.org/SSP1/SystemStructureParameterValues"',
          '    xmlns:osp="https://opensimulationplatform.com/SSP/OSPAnnotations"',
-         f'    name="{name}" version="1.0" generationTool="deltasigma-drive scripts/build-ssp.py">',
+         f'    name="{name}" version="1.0" generationTool="deltasigma-drive drive_study.ssp">',
          f'  <ssd:System name="{name}" description={quoteattr(description)}>',
          "    <ssd:Elements>"]
     for c in components:

@@ -1,0 +1,118 @@
+"""Reproduce Tables I and II and Figs. 2 and 3 of Callegari & Bizzarri (ICECS 2012) through the
+FMUs (dist/DeltaSigmaModulator.fmu, dist/InductionMotor.fmu) with fmpy, then the studies beyond
+the paper: the coupling (also with dist/ThreePhaseSource.fmu) and the three-phase drive.
+
+Everything physical comes out of the FMUs:
+  * Table I   -- the modulator's calculated parameters `predicted_snr_paper_db` (the paper's
+                 convention) and `predicted_snr_db` (physically consistent, 3.01 dB lower);
+  * Table II  -- a Gauss-Seidel co-simulation at h = 10 us: modulator -> linearized motor,
+                 a second linearized motor fed the ideal reference, step-averaged currents;
+  * Fig. 2    -- |Y(j2 pi f)| of the FMU's linearized motor, identified exactly from its pulse
+                 response (eq. (2) is overlaid as a check);
+  * Fig. 3    -- |NTF| from the b/a coefficients in the modulator's `ntf` JSON string.
+
+Usage:  .venv/bin/python -m drive_study [--out results] [--processes 2] [--dist dist]
+"""
+import argparse
+import os
+import pathlib
+import sys
+import time
+
+from . import coupling, paper, plots, report, tables, three_phase
+from .fmu import DIST, ROOT, open_fmu
+from .paper import DESIGNS, N_STEPS, PAPER_TABLE1, PAPER_TABLE2, H
+from .tables import log
+
+
+def main(argv=None):
+    ap = argparse.ArgumentParser(prog="python -m drive_study", description=__doc__.split("\n\n")[0])
+    ap.add_argument("--out", default=str(ROOT / "results"), help="output directory (default results/)")
+    ap.add_argument("--dist", default=str(DIST), help="directory holding the .fmu files")
+    ap.add_argument("--processes", type=int, default=min(2, os.cpu_count() or 1),
+                    help="worker processes for Table II (default: 2)")
+    args = ap.parse_args(argv)
+    out = pathlib.Path(args.out)
+    out.mkdir(parents=True, exist_ok=True)
+    modulator_path = pathlib.Path(args.dist) / "DeltaSigmaModulator.fmu"
+    motor_path = pathlib.Path(args.dist) / "InductionMotor.fmu"
+    for p in (modulator_path, motor_path):
+        if not p.exists():
+            sys.exit(f"{p} missing: run scripts/build-fmus first")
+
+    t_all = time.perf_counter()
+    timing = {"load": os.getloadavg()[0]}
+    log("Table I: predicted SNR from the modulator FMU (12 cells)")
+    t0 = time.perf_counter()
+    t1 = tables.table1(modulator_path)
+    timing["table1"] = time.perf_counter() - t0
+    log(f"  done in {timing['table1']:.2f} s")
+    tables.write_table1_csv(out / "table1.csv", t1)
+
+    log(f"Table II: co-simulation, 12 cells + 3 ideal references, {N_STEPS} steps of {H:g} s, "
+        f"{args.processes} process(es)")
+    t0 = time.perf_counter()
+    t2 = tables.table2(modulator_path, motor_path, processes=args.processes)
+    timing["table2"] = time.perf_counter() - t0
+    log(f"  done in {timing['table2']:.1f} s")
+    tables.write_table2_csv(out / "table2.csv", t2)
+
+    log("Coupling: SNR against the step size and the master's ordering")
+    t0 = time.perf_counter()
+    cpl = coupling.coupling_study(args.dist, processes=args.processes)
+    timing["coupling"] = time.perf_counter() - t0
+    coupling.write_csv(out / "coupling.csv", cpl)
+    coupling_md = report.coupling_section(cpl, t2)
+    log(f"  done in {timing['coupling']:.1f} s")
+
+    log("Three-phase drive: Table III and the load step (nonlinear motor)")
+    t0 = time.perf_counter()
+    tp = three_phase.study_three_phase(args.dist, processes=args.processes)
+    timing["three_phase"] = time.perf_counter() - t0
+    three_phase.write_table3_csv(out / "table3.csv", tp)
+    three_phase.write_load_step_csv(out / "load_step.csv", tp)
+    plots.fig_load_step(out / "load_step.png", tp)
+    three_phase_md, _ = report.three_phase_section(tp)
+    coupling_md = coupling_md + "\n" + three_phase_md
+    log(f"  done in {timing['three_phase']:.1f} s")
+
+    log("Figures")
+    t0 = time.perf_counter()
+    worst = plots.fig2_admittance(out / "fig2_admittance.png", motor_path)
+    plots.fig3_ntf(out / "fig3_ntf.png", t1["ntf"], fs=open_fmu(str(modulator_path)).start("fs"),
+             h_inf=open_fmu(str(modulator_path)).start("h_inf"))
+    plots.fig_currents(out / "currents.png", t2["traces"])
+    timing["figures"] = time.perf_counter() - t0
+    timing["total"] = time.perf_counter() - t_all
+
+    checks = paper.conclusions(t1["paper_convention"], t2["snr"])
+    obs = paper.observations(t2["snr"])
+    bad1, bad2 = report.write_report(out / "report.md", t1, t2, checks, obs, timing, worst,
+                              modulator_path, motor_path, coupling_md)
+
+    # summary
+    print("\nTable I (paper convention, dB)          σ=0.043        σ=0.2          σ=0.6")
+    for i, (_, label, _) in enumerate(DESIGNS):
+        print(f"  {label:<36s}" + "".join(
+            f"  {t1['paper_convention'][i, j]:6.2f} ({t1['paper_convention'][i, j] - PAPER_TABLE1[i, j]:+.2f})"
+            for j in range(3)))
+    print("Table II (co-simulation, dB)")
+    for i, (_, label, _) in enumerate(DESIGNS):
+        print(f"  {label:<36s}" + "".join(
+            f"  {t2['snr'][i, j]:6.2f} ({t2['snr'][i, j] - PAPER_TABLE2[i, j]:+.2f})" for j in range(3)))
+    print("  (ours (ours − paper))")
+    for c in checks:
+        print(f"  {'PASS' if c[2] else 'FAIL'}  Table {c[0]}: {c[1]} — {c[3]}")
+    print(f"Table I {timing['table1']:.1f} s, Table II {timing['table2']:.1f} s "
+          f"({t2['processes']} processes), figures {timing['figures']:.1f} s, total {timing['total']:.1f} s")
+    print(f"three-phase study (Table III + load step) {timing['three_phase']:.1f} s")
+    print(f"wrote {out}/table1.csv table2.csv table3.csv load_step.csv coupling.csv report.md "
+          "fig2_admittance.png fig3_ntf.png currents.png load_step.png")
+    ok = not bad1 and not bad2 and all(c[2] for c in checks)
+    if not ok:
+        print("SOME CELLS OR CONCLUSIONS DO NOT REPRODUCE: see report.md", file=sys.stderr)
+    return 0 if ok else 1
+
+
+if __name__ == "__main__":
+    sys.exit(main())

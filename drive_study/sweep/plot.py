@@ -1,0 +1,86 @@
+"""sweep.png: SNR heatmaps (design × slip per NTF family) and SNR against switching rate."""
+import numpy as np
+
+from ..plots import mpl
+from .grid import PARAMS, _unique, cell_key
+from .summary import _designs, _g, _varying, design_label
+
+
+def plot(path, rows):
+    from matplotlib import gridspec
+    plt = mpl()
+
+    varying = _varying(rows)
+    slips = sorted({r["slip"] for r in rows})
+    families = _unique([r["ntf_design"] for r in rows])
+    designs = {fam: [k for k in _designs(rows) if k[0] == fam] for fam in families}
+    total = sum(len(v) for v in designs.values())
+    height = min(60.0, max(4.5, 0.32 * total + 1.2 * len(families) + 1.0))
+    fig = plt.figure(figsize=(14, height))
+    gs = gridspec.GridSpec(len(families), 4, figure=fig, width_ratios=[1.1, 0.035, 0.22, 1], wspace=0.05,
+                           height_ratios=[max(1, len(designs[f])) for f in families])
+    cell = {cell_key(r): r for r in rows}
+    ok = [r["snr_db"] for r in rows if r.get("snr_db") is not None and not r.get("error")]
+    vmin, vmax = (min(ok), max(ok)) if ok else (0.0, 1.0)
+    cmap = plt.get_cmap("viridis").copy()
+    cmap.set_bad("#dddddd")
+    im = None
+    for a, fam in enumerate(families):
+        ax = fig.add_subplot(gs[a, 0])
+        keys = designs[fam]
+        m = np.full((len(keys), len(slips)), np.nan)
+        marks = {}
+        for i, dk in enumerate(keys):
+            for j, s in enumerate(slips):
+                r = cell.get(dk + (s,))
+                if r is None:
+                    continue
+                if r.get("error"):
+                    marks[i, j] = "error"
+                elif r.get("snr_db") is not None:
+                    m[i, j] = r["snr_db"]
+                    if r.get("overload"):
+                        marks[i, j] = f"{r['snr_db']:.1f}*"
+        im = ax.imshow(np.ma.masked_invalid(m), aspect="auto", cmap=cmap, vmin=vmin, vmax=vmax,
+                       interpolation="nearest")
+        if m.size <= 600:
+            fs = 8 if len(keys) <= 30 else 6
+            for i in range(m.shape[0]):
+                for j in range(m.shape[1]):
+                    text = marks.get((i, j), "" if np.isnan(m[i, j]) else f"{m[i, j]:.1f}")
+                    if text:
+                        bright = not np.isnan(m[i, j]) and (m[i, j] - vmin) > 0.6 * (vmax - vmin)
+                        ax.text(j, i, text, ha="center", va="center", fontsize=fs,
+                                color="black" if bright or np.isnan(m[i, j]) else "white")
+        ax.set_yticks(range(len(keys)))
+        ax.set_yticklabels([design_label(dict(zip(PARAMS, k)), varying) for k in keys],
+                           fontsize=8 if len(keys) <= 30 else 6)
+        ax.set_xticks(range(len(slips)))
+        ax.set_xticklabels([_g(s) for s in slips])
+        ax.set_title(f"SNR of i_a_avg [dB]: {fam} designs × slip σ"
+                     + ("  (* overload)" if any("*" in v for v in marks.values()) else ""), fontsize=10)
+        if a == len(families) - 1:
+            ax.set_xlabel("motor slip σ")
+    if im is not None:
+        fig.colorbar(im, cax=fig.add_subplot(gs[:, 1]), label="SNR [dB]")
+    ax = fig.add_subplot(gs[:, 3])
+    colors = plt.get_cmap("tab10")
+    markers = {"delsig": "o", "motor_fir": "s"}
+    for j, s in enumerate(slips):
+        for fam in families:
+            pts = [(r["switching_rate"] / 1e3, r["snr_db"]) for r in rows
+                   if r["slip"] == s and r["ntf_design"] == fam and not r.get("error")
+                   and r.get("snr_db") is not None and r.get("switching_rate") is not None]
+            if pts:
+                x, y = zip(*pts)
+                ax.scatter(x, y, s=28, marker=markers.get(fam, "^"), color=colors(j % 10),
+                           alpha=0.8, edgecolors="none",
+                           label=f"σ = {_g(s)}, {fam}")
+    ax.set_xlabel("switching rate [kHz] (level changes per second)")
+    ax.set_ylabel("SNR of i_a_avg [dB]")
+    ax.set_title("SNR against switching rate (every cell without error)", fontsize=10)
+    ax.grid(True, alpha=0.3)
+    if ax.has_data():
+        ax.legend(fontsize=8, loc="best")
+    fig.savefig(path, dpi=110, bbox_inches="tight")
+    plt.close(fig)

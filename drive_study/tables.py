@@ -1,0 +1,250 @@
+"""Tables I and II through the FMUs.
+
+Table I is the modulator FMU's own prediction (`predicted_snr_paper_db`, `predicted_snr_db`);
+Table II a Gauss-Seidel co-simulation at h = 1/fs: modulator → linearized motor, a second
+linearized motor fed the ideal reference, SNR of the step-averaged currents.
+"""
+import csv
+import json
+import math
+import multiprocessing
+import sys
+import time
+
+import numpy as np
+from fmpy.fmi1 import FMICallException
+from fmpy.fmi2 import fmi2True
+
+from .fmu import MODULATOR_FMU, MOTOR_FMU, Port, close, open_fmu
+from .paper import AMPLITUDE, DESIGNS, FREQUENCY, K_START, LINEARIZED, N_STEPS, PAPER_TABLE1, PAPER_TABLE2, SLIPS, H, snr_db
+
+
+def log(msg):
+    """Progress on stderr."""
+    print(msg, file=sys.stderr, flush=True)
+
+
+# ---------------------------------------------------------------------------------------------
+# Table I: the modulator FMU's SNR prediction
+# ---------------------------------------------------------------------------------------------
+def predict(modulator_path, design_params, eval_slip):
+    """Calculated parameters of one modulator instance (design + evaluation slip)."""
+    mod = open_fmu(str(modulator_path))
+    fmu = mod.instantiate("table1", {**design_params, "eval_slip": eval_slip})
+    try:
+        names = ["predicted_snr_paper_db", "predicted_snr_db", "noise_gain", "ntf_peak_gain"]
+        values = fmu.getReal([mod.vr[n] for n in names])
+        ntf = json.loads(fmu.getString([mod.vr["ntf"]])[0].decode("utf-8"))
+    finally:
+        close(fmu)
+    out = dict(zip(names, values))
+    out["ntf"] = ntf
+    return out
+
+
+def table1(modulator_path=MODULATOR_FMU):
+    """4x3 arrays of the paper-convention and physically consistent SNR, plus the 4 NTFs."""
+    paper_conv = np.zeros((len(DESIGNS), len(SLIPS)))
+    physical = np.zeros_like(paper_conv)
+    ntfs, peaks = {}, {}
+    for i, (key, _, params) in enumerate(DESIGNS):
+        for j, s in enumerate(SLIPS):
+            p = predict(modulator_path, params, s)
+            paper_conv[i, j] = p["predicted_snr_paper_db"]
+            physical[i, j] = p["predicted_snr_db"]
+            ntfs[key], peaks[key] = p["ntf"], p["ntf_peak_gain"]
+    return {"paper_convention": paper_conv, "physical": physical, "ntf": ntfs, "peak_gain": peaks}
+
+
+# ---------------------------------------------------------------------------------------------
+# Table II: co-simulation
+# ---------------------------------------------------------------------------------------------
+def reference_voltage(k, h=H):
+    """v_ref at t = k·h."""
+    return AMPLITUDE * math.sin(2.0 * math.pi * FREQUENCY * (k * h))
+
+
+def ideal_loop(fmu, motor_file, n_steps, h=H):
+    """i_a_avg of an initialized linearized motor fed v_ref(t_k) held over [t_k, t_k + h)."""
+    v_in, i_out = Port(fmu, motor_file, "v_a"), Port(fmu, motor_file, "i_a_avg")
+    set_real, get_real, do_step = fmu.fmi2SetReal, fmu.fmi2GetReal, fmu.fmi2DoStep
+    c, vr_v, vb, vr_i, ib = fmu.component, v_in.vr, v_in.buf, i_out.vr, i_out.buf
+    w = 2.0 * math.pi * FREQUENCY
+    i_ref = np.empty(n_steps)
+    for k in range(n_steps):
+        t = k * h
+        vb[0] = AMPLITUDE * math.sin(w * t)
+        set_real(c, vr_v, 1, vb)
+        do_step(c, t, h, fmi2True)
+        get_real(c, vr_i, 1, ib)
+        i_ref[k] = ib[0]
+    return i_ref
+
+
+def fed_loop(mod, mod_file, fed, motor_file, n_steps, h=H):
+    """Gauss-Seidel on initialized instances: v_ref -> modulator.doStep -> v_out -> motor.v_a ->
+    motor.doStep. Returns (i_a_avg of the fed motor, v_out) per step. An FMI call that fails
+    raises fmpy's FMICallException with `.instance` = "modulator" or "fed motor"."""
+    m_in, m_out = Port(mod, mod_file, "v_ref"), Port(mod, mod_file, "v_out")
+    f_in, f_out = Port(fed, motor_file, "v_a"), Port(fed, motor_file, "i_a_avg")
+    m_set, m_get, m_step, mc = mod.fmi2SetReal, mod.fmi2GetReal, mod.fmi2DoStep, mod.component
+    f_set, f_get, f_step, fc = fed.fmi2SetReal, fed.fmi2GetReal, fed.fmi2DoStep, fed.component
+    m_vr_in, m_vr_out, vbuf = m_in.vr, m_out.vr, m_in.buf
+    f_vr_in, f_vr_out, ibuf = f_in.vr, f_out.vr, f_out.buf
+    w = 2.0 * math.pi * FREQUENCY
+    i = np.empty(n_steps)
+    v = np.empty(n_steps)
+    instance = "modulator"
+    try:
+        for k in range(n_steps):
+            t = k * h
+            vbuf[0] = AMPLITUDE * math.sin(w * t)
+            instance = "modulator"
+            m_set(mc, m_vr_in, 1, vbuf)
+            m_step(mc, t, h, fmi2True)
+            m_get(mc, m_vr_out, 1, vbuf)        # vbuf now holds v_out
+            instance = "fed motor"
+            f_set(fc, f_vr_in, 1, vbuf)
+            f_step(fc, t, h, fmi2True)
+            f_get(fc, f_vr_out, 1, ibuf)
+            i[k] = ibuf[0]
+            v[k] = vbuf[0]
+    except FMICallException as exc:
+        exc.instance = instance
+        raise
+    return i, v
+
+
+def modulator_status(mod, mod_file):
+    """overload, y_peak and switching_rate of a modulator instance after its run."""
+    vr = mod_file.vr
+    out = dict(zip(["y_peak", "switching_rate"], mod.getReal([vr["y_peak"], vr["switching_rate"]])))
+    out["overload"] = bool(mod.getBoolean([vr["overload"]])[0])
+    return out
+
+
+def simulate_ideal(motor_path, slip, n_steps=N_STEPS):
+    """i_a_avg of a linearized motor fed v_ref itself (the ideal drive)."""
+    motor = open_fmu(str(motor_path))
+    fmu = motor.instantiate("ideal", {**LINEARIZED, "slip": slip})
+    try:
+        return ideal_loop(fmu, motor, n_steps)
+    finally:
+        close(fmu)
+
+
+def simulate_fed(modulator_path, motor_path, design_params, slip, n_steps=N_STEPS):
+    """Gauss-Seidel: v_ref -> modulator.doStep -> v_out -> motor.v_a -> motor.doStep.
+    Returns (i_a_avg of the fed motor, modulator v_out) per step, and the modulator's status."""
+    mod_file, motor_file = open_fmu(str(modulator_path)), open_fmu(str(motor_path))
+    mod = mod_file.instantiate("modulator", design_params)
+    fed = motor_file.instantiate("fed", {**LINEARIZED, "slip": slip})
+    try:
+        i, v = fed_loop(mod, mod_file, fed, motor_file, n_steps)
+        status = modulator_status(mod, mod_file)
+    finally:
+        close(mod)
+        close(fed)
+    return i, v, status
+
+
+def table2_cell(design, slip, modulator_path=MODULATOR_FMU, motor_path=MOTOR_FMU, n_steps=N_STEPS):
+    """SNR (dB) of one Table II cell: design key (e.g. "motor_fir_0.6") at the motor's slip."""
+    params = next(p for k, _, p in DESIGNS if k == design)
+    i, _, _ = simulate_fed(modulator_path, motor_path, params, slip, n_steps)
+    return snr_db(i, simulate_ideal(motor_path, slip, n_steps))
+
+
+def _task(args):
+    """One unit of work for the pool: ('ideal', j) or ('cell', i, j)."""
+    kind, modulator_path, motor_path, idx, n_steps = args
+    t0 = time.perf_counter()
+    if kind == "ideal":
+        out = simulate_ideal(motor_path, SLIPS[idx[0]], n_steps)
+    else:
+        i, j = idx
+        out = simulate_fed(modulator_path, motor_path, DESIGNS[i][2], SLIPS[j], n_steps)
+    return kind, idx, out, time.perf_counter() - t0
+
+
+def table2(modulator_path=MODULATOR_FMU, motor_path=MOTOR_FMU, processes=2, n_steps=N_STEPS,
+           keep_traces=((0, 0), (3, 0)), progress=True):
+    """12 cells of Table II by co-simulation; the ideal motor is simulated once per slip.
+    Returns SNR (4x3), per-cell wall times, modulator status and the requested traces."""
+    modulator_path, motor_path = str(modulator_path), str(motor_path)
+    open_fmu(modulator_path), open_fmu(motor_path)  # extract once, before forking
+    tasks = [("ideal", modulator_path, motor_path, (j,), n_steps) for j in range(len(SLIPS))]
+    tasks += [("cell", modulator_path, motor_path, (i, j), n_steps)
+              for i in range(len(DESIGNS)) for j in range(len(SLIPS))]
+    weight = {"ideal": 0.5, "cell": 1.0}  # the ideal run steps one FMU instead of two
+    total_w = sum(weight[t[0]] for t in tasks)
+
+    i_ref, i_fed, status, cell_time, ideal_time, traces = {}, {}, {}, {}, {}, {}
+    t0 = time.perf_counter()
+    done_w = 0.0
+    processes = max(1, min(int(processes), len(tasks)))
+    if processes > 1:
+        pool = multiprocessing.get_context("fork").Pool(processes)
+        results = pool.imap_unordered(_task, tasks, chunksize=1)
+    else:
+        pool, results = None, map(_task, tasks)
+    try:
+        for n, (kind, idx, out, dt) in enumerate(results, 1):
+            done_w += weight[kind]
+            if kind == "ideal":
+                i_ref[idx[0]] = out
+                ideal_time[idx[0]] = dt
+                what = f"ideal reference motor, σ={SLIPS[idx[0]]}"
+            else:
+                i_fed[idx], status[idx] = out[0], out[2]
+                if idx in keep_traces:
+                    traces[idx] = {"i": out[0], "v": out[1]}
+                cell_time[idx] = dt
+                what = f"{DESIGNS[idx[0]][0]} @ σ={SLIPS[idx[1]]}"
+            if progress:
+                el = time.perf_counter() - t0
+                eta = el / done_w * (total_w - done_w)
+                log(f"  [Table II {n:2d}/{len(tasks)}] {what:<28s} {dt:5.1f} s | "
+                    f"elapsed {el:5.1f} s | remaining ~{eta:4.0f} s")
+    finally:
+        if pool is not None:
+            pool.close()
+            pool.join()
+    wall = time.perf_counter() - t0
+
+    snr = np.zeros((len(DESIGNS), len(SLIPS)))
+    for (i, j), cur in i_fed.items():
+        snr[i, j] = snr_db(cur, i_ref[j])
+    for idx in traces:
+        traces[idx]["i_ref"] = i_ref[idx[1]]
+    return {"snr": snr, "wall_s": wall, "cell_s": cell_time, "ideal_s": ideal_time,
+            "status": status, "traces": traces, "processes": processes,
+            "signal_rms": {j: float(np.sqrt(np.mean(r[K_START:] ** 2))) for j, r in i_ref.items()}}
+
+
+# ---------------------------------------------------------------------------------------------
+# CSV
+# ---------------------------------------------------------------------------------------------
+def write_table1_csv(path, t1):
+    with open(path, "w", newline="") as fh:
+        w = csv.writer(fh)
+        w.writerow(["row", "design", "design_slip", "eval_slip", "snr_paper_convention_db",
+                    "snr_physical_db", "paper_db", "diff_db"])
+        for i, (key, _, params) in enumerate(DESIGNS):
+            for j, s in enumerate(SLIPS):
+                w.writerow([i + 1, key, params.get("design_slip", ""), s,
+                            f"{t1['paper_convention'][i, j]:.4f}", f"{t1['physical'][i, j]:.4f}",
+                            f"{PAPER_TABLE1[i, j]:.2f}",
+                            f"{t1['paper_convention'][i, j] - PAPER_TABLE1[i, j]:+.4f}"])
+
+
+def write_table2_csv(path, t2):
+    with open(path, "w", newline="") as fh:
+        w = csv.writer(fh)
+        w.writerow(["row", "design", "design_slip", "slip", "snr_db", "paper_db", "diff_db",
+                    "overload", "wall_s"])
+        for i, (key, _, params) in enumerate(DESIGNS):
+            for j, s in enumerate(SLIPS):
+                w.writerow([i + 1, key, params.get("design_slip", ""), s, f"{t2['snr'][i, j]:.4f}",
+                            f"{PAPER_TABLE2[i, j]:.2f}", f"{t2['snr'][i, j] - PAPER_TABLE2[i, j]:+.4f}",
+                            int(t2["status"][(i, j)]["overload"]), f"{t2['cell_s'][(i, j)]:.2f}"])
