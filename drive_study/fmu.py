@@ -9,11 +9,11 @@ import functools
 import os
 import pathlib
 import shutil
-import xml.etree.ElementTree as ET
-import zipfile
 
 from fmpy import extract, read_model_description
 from fmpy.fmi2 import FMU2Slave, fmi2Real, fmi2ValueReference
+
+from .description import read_selectors
 
 ROOT = pathlib.Path(__file__).resolve().parent.parent
 DIST = ROOT / "dist"
@@ -42,16 +42,6 @@ SOURCE_FMU = fmu_file("ThreePhaseSource")
 _CONVERT = {"Real": float, "Integer": int, "Enumeration": int, "Boolean": bool, "String": str}
 
 
-def _selectors(path):
-    """{variable: {item name: code}} of the Selector vendor annotations in the modelDescription."""
-    with zipfile.ZipFile(path) as z:
-        root = ET.fromstring(z.read("modelDescription.xml"))
-    out = {}
-    for sel in root.iter("Selector"):
-        out[sel.get("variable")] = {item.get("name"): int(item.get("value")) for item in sel.iter("Item")}
-    return out
-
-
 class FmuFile:
     """An extracted FMU: its model description, unzip directory and variables by name."""
 
@@ -61,7 +51,7 @@ class FmuFile:
         self.unzipdir = extract(self.path)
         self.vars = {v.name: v for v in self.md.modelVariables}
         self.vr = {n: v.valueReference for n, v in self.vars.items()}
-        self.selectors = _selectors(self.path)
+        self.selectors = read_selectors(self.path)
         pid = os.getpid()
         atexit.register(lambda: os.getpid() == pid and shutil.rmtree(self.unzipdir, ignore_errors=True))
 

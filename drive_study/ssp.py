@@ -33,26 +33,16 @@ import argparse
 import math
 import pathlib
 import sys
-import xml.etree.ElementTree as ET
 import zipfile
 from xml.sax.saxutils import quoteattr
+
+from .description import read_selectors, read_variables
 
 ROOT = pathlib.Path(__file__).resolve().parent.parent
 FMUS = {"source": "ThreePhaseSource", "modulator": "DeltaSigmaModulator", "motor": "InductionMotor"}
 MOTOR_NAMES = ("Rs", "Rr", "Ls", "Lr", "Lm")
 SET_NAME = "default"
 H = 1e-5
-
-
-def read_variables(fmu_path):
-    """name -> (type, causality) from an FMI 2.0 modelDescription.xml."""
-    with zipfile.ZipFile(fmu_path) as z:
-        root = ET.fromstring(z.read("modelDescription.xml"))
-    out = {}
-    for sv in root.iter("ScalarVariable"):
-        kind = next(iter(sv)).tag
-        out[sv.get("name")] = (kind, sv.get("causality", "local"), next(iter(sv)).get("start"))
-    return out
 
 
 class Component:
@@ -64,10 +54,14 @@ class Component:
         self.inputs, self.outputs = list(inputs), list(outputs)
         self.optional = optional or {}
 
-    def resolve(self, variables):
+    def resolve(self, variables, selectors):
+        """Adds the optional parameters the FMU declares and replaces selector item names
+        ("motor_fir") by the FMU's codes; returns the optional parameters it lacks."""
         have = variables[self.kind]
         dropped = [p for p in self.optional if p not in have]
         self.params = {**self.params, **{p: v for p, v in self.optional.items() if p in have}}
+        codes = selectors[self.kind]
+        self.params = {p: codes[p][v] if p in codes and isinstance(v, str) else v for p, v in self.params.items()}
         return dropped
 
 
@@ -150,9 +144,9 @@ def ssd_text(name, description, components, connections, stop_time, variables):
 
 
 def table2_cell(motor):
-    design = {"ntf_design": 2, "design_slip": 0.6, "eval_slip": 0.6, "eval_amplitude": 190.0,
+    design = {"ntf_design": "motor_fir", "design_slip": 0.6, "eval_slip": 0.6, "eval_amplitude": 190.0,
               "eval_frequency": 50.0, **{f"motor_{k}": v for k, v in motor.items()}}
-    motor_params = {"model": 2, "slip": 0.6, **motor}
+    motor_params = {"model": "linearized", "slip": 0.6, **motor}
     comps = [
         Component("source", "source", {"amplitude": 190.0, "frequency": 50.0, "phase": -math.pi / 2,
                                        "ramp_time": 0.0}, outputs=["v_ref"]),
@@ -172,9 +166,9 @@ def table2_cell(motor):
 
 
 def three_phase_drive(motor):
-    design = {"ntf_design": 2, "design_slip": 0.2, "eval_slip": 0.2, "eval_amplitude": 192.0,
+    design = {"ntf_design": "motor_fir", "design_slip": 0.2, "eval_slip": 0.2, "eval_amplitude": 192.0,
               "eval_frequency": 50.0, **{f"motor_{k}": v for k, v in motor.items()}}
-    motor_params = {"model": 1, "f_supply": 50.0, "load_torque": 1.366, **motor}
+    motor_params = {"model": "nonlinear", "f_supply": 50.0, "load_torque": 1.366, **motor}
     start = {"start_voltage": 192.0, "start_frequency": 50.0}   # steady-state start
     outs = ["i_a_avg", "w_m", "torque", "slip_actual"]
     comps = [Component("source", "source", {"amplitude": 192.0, "frequency": 50.0, "phase": 0.0,
@@ -212,6 +206,7 @@ def main(argv=None):
     if missing:
         sys.exit(f"missing {', '.join(missing)}: run scripts/build-fmus first")
     variables = {k: read_variables(p) for k, p in paths.items()}
+    selectors = {k: read_selectors(p) for k, p in paths.items()}
 
     # The motor parameters, stated once: the motor FMU's defaults, optionally overridden.
     motor = {n: float(variables["motor"][n][2]) for n in MOTOR_NAMES}
@@ -225,7 +220,7 @@ def main(argv=None):
     for build in (table2_cell, three_phase_drive):
         name, desc, comps, conns, stop = build(motor)
         for c in comps:
-            dropped = c.resolve(variables)
+            dropped = c.resolve(variables, selectors)
             if dropped:
                 print(f"note: {name}: {FMUS[c.kind]}.fmu has no {', '.join(dropped)}; "
                       f"{c.name} is built without them", file=sys.stderr)
