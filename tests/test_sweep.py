@@ -118,17 +118,17 @@ def test_sweep_2x2_matches_study_errors_and_resume(fmus, tmp_path, capsys):
     # infeasible designs: the row carries the FMU's message, no results
     msg = fmu_message(mod, {"ntf_design": "delsig", "h_inf": 1.0000001}, capsys)
     assert msg.startswith("fmi2ExitInitializationMode: h_inf:")
-    assert cell["delsig", 1.0000001]["error"] == msg
+    assert cell["delsig", 1.0000001]["error"] == f"modulator: {msg}"
     assert cell["delsig", 1.0000001]["snr_db"] == ""
     fir_bad, fir_ok = cell["motor_fir", 1.0000001], cell["motor_fir", 1.5]
     if has_band_zero(mod):
         msg = fmu_message(mod, {"ntf_design": "motor_fir", "fir_band_zero": True, "h_inf": 1.0000001}, capsys)
         assert msg.startswith("fmi2ExitInitializationMode: h_inf:") and "infeasible" in msg
-        assert fir_bad["error"] == msg and fir_bad["snr_db"] == ""
+        assert fir_bad["error"] == f"modulator: {msg}" and fir_bad["snr_db"] == ""
         assert fir_ok["error"] == "" and math.isfinite(float(fir_ok["snr_db"]))
     else:
-        assert fir_bad["error"].startswith("fir_band_zero: not supported by this FMU")
-        assert fir_ok["error"].startswith("fir_band_zero: not supported by this FMU")
+        assert fir_bad["error"].startswith("modulator: fir_band_zero: not supported by this FMU")
+        assert fir_ok["error"].startswith("modulator: fir_band_zero: not supported by this FMU")
 
     for name in ("sweep.png", "summary.md", "sweep.json"):
         assert (out / name).stat().st_size > 0
@@ -184,7 +184,7 @@ def test_band_zero_not_supported(fmus, tmp_path):
           "--motor", motor, *SHORT, "--workers", 1, "--out", out)
     got = {r["band_zero"]: r for r in rows(out)}
     assert got["0"]["error"] == "" and math.isfinite(float(got["0"]["snr_db"]))
-    assert got["1"]["error"].startswith("fir_band_zero: not supported by this FMU")
+    assert got["1"]["error"].startswith("modulator: fir_band_zero: not supported by this FMU")
     assert got["1"]["snr_db"] == ""
 
 
@@ -196,3 +196,45 @@ def test_help_documents_every_option():
                 "--levels", "--fs", "--slip", "--seconds", "--skip", "--motor-params", "--workers",
                 "--scheduler", "--out", "--modulator", "--motor", "--upload-fmus", "--fresh"):
         assert f"  {opt} " in p.stdout, opt
+
+
+def test_cells_away_from_every_default_are_the_study_cells(fmus, tmp_path):
+    """Every swept parameter away from its FMU default (a sweep that ran its motors at the
+    default slip 0.2, or dropped any parameter, would differ): each cell equals the same cell
+    computed here with drive_study.tables' own loops, to 1e-9 dB."""
+    mod, motor = fmus
+    fs, slip = 50e3, 0.33
+    grid = ["--ntf", "delsig,motor_fir", "--order", "3", "--osr", "400", "--h-inf", "1.4",
+            "--fir-order", "6", "--design-slip", "0.45", "--fs", str(fs), "--slip", str(slip)]
+    out = tmp_path / "out"
+    sweep(*grid, "--modulator", mod, "--motor", motor, *SHORT, "--workers", 1, "--out", out)
+    got = {r["ntf_design"]: r for r in rows(out)}
+    n, k0 = int(round(SECONDS * fs)), int(round(SKIP * fs))
+    motor_file, mod_file = fmu.open_fmu(str(motor)), fmu.open_fmu(str(mod))
+    ref = motor_file.instantiate("reference", {"model": "linearized", "slip": slip})
+    try:
+        i_ref = tables.ideal_loop(ref, motor_file, n, 1.0 / fs)
+    finally:
+        fmu.close(ref)
+    designs = {"delsig": {"order": 3, "osr": 400.0}, "motor_fir": {"fir_order": 6, "design_slip": 0.45}}
+    for name, params in designs.items():
+        m = mod_file.instantiate("modulator", {"ntf_design": name, "h_inf": 1.4, "fs": fs, "eval_slip": slip, **params})
+        fed = motor_file.instantiate("fed", {"model": "linearized", "slip": slip})
+        try:
+            i, _ = tables.fed_loop(m, mod_file, fed, motor_file, n, 1.0 / fs)
+            predicted = m.getReal([mod_file.vr["predicted_snr_db"]])[0]
+        finally:
+            fmu.close(m)
+            fmu.close(fed)
+        row = got[name]
+        assert row["error"] == "", row["error"]
+        assert float(row["fs"]) == fs and float(row["slip"]) == slip and float(row["h_inf"]) == 1.4
+        assert abs(float(row["snr_db"]) - snr_db(i, i_ref, k0)) <= 1e-9, (name, row["snr_db"], snr_db(i, i_ref, k0))
+        assert float(row["predicted_snr_db"]) == predicted
+
+
+def test_summary_prints_pareto_entries_apart():
+    from drive_study.sweep.summary import distinct_decimals
+    assert distinct_decimals([60.41, 60.44, 60.38]) == 2
+    assert distinct_decimals([58.5, 60.8]) == 1
+    assert distinct_decimals([60.4012, 60.4013, 60.4014], most=4) == 4

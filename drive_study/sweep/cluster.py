@@ -90,8 +90,9 @@ def run_dask(args, pending, settings, appender):
             client.upload_file(str(args.motor), load=False)
         where = f"scheduler {args.scheduler}"
     else:
+        # loopback only: nothing of a local sweep listens on the machine's other interfaces
         cluster = LocalCluster(n_workers=args.workers, threads_per_worker=1, processes=True,
-                               dashboard_address=None)
+                               host="127.0.0.1", dashboard_address=None)
         client = Client(cluster)
         client.run(_ignore_sigint)  # Ctrl-C stops the client, which then closes its workers
         where = f"LocalCluster of {args.workers} worker process{'es' if args.workers > 1 else ''}"

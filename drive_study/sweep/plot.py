@@ -66,19 +66,29 @@ def plot(path, rows):
     ax = fig.add_subplot(gs[:, 3])
     colors = plt.get_cmap("tab10")
     markers = {"delsig": "o", "motor_fir": "s"}
+    any_overload = False
     for j, s in enumerate(slips):
         for fam in families:
-            pts = [(r["switching_rate"] / 1e3, r["snr_db"]) for r in rows
-                   if r["slip"] == s and r["ntf_design"] == fam and not r.get("error")
-                   and r.get("snr_db") is not None and r.get("switching_rate") is not None]
-            if pts:
+            for overloaded in (False, True):
+                pts = [(r["switching_rate"] / 1e3, r["snr_db"]) for r in rows
+                       if r["slip"] == s and r["ntf_design"] == fam and not r.get("error")
+                       and r.get("snr_db") is not None and r.get("switching_rate") is not None
+                       and bool(r.get("overload")) == overloaded]
+                if not pts:
+                    continue
                 x, y = zip(*pts)
-                ax.scatter(x, y, s=28, marker=markers.get(fam, "^"), color=colors(j % 10),
-                           alpha=0.8, edgecolors="none",
-                           label=f"σ = {_g(s)}, {fam}")
+                marker = markers.get(fam, "^")
+                if overloaded:   # hollow: the quantizer overloaded (not eligible in summary.md)
+                    any_overload = True
+                    ax.scatter(x, y, s=40, marker=marker, facecolors="none", edgecolors=colors(j % 10),
+                               linewidths=1.2, label=f"σ = {_g(s)}, {fam}, overload")
+                else:
+                    ax.scatter(x, y, s=28, marker=marker, color=colors(j % 10), alpha=0.8,
+                               edgecolors="none", label=f"σ = {_g(s)}, {fam}")
     ax.set_xlabel("switching rate [kHz] (level changes per second)")
     ax.set_ylabel("SNR of i_a_avg [dB]")
-    ax.set_title("SNR against switching rate (every cell without error)", fontsize=10)
+    ax.set_title("SNR against switching rate (every cell without error"
+                 + ("; hollow: overloaded" if any_overload else "") + ")", fontsize=10)
     ax.grid(True, alpha=0.3)
     if ax.has_data():
         ax.legend(fontsize=8, loc="best")

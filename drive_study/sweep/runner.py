@@ -20,7 +20,8 @@ from .store import PYTHON_ERROR
 
 
 class FmuError(Exception):
-    """A cell failed; the message is the FMU's own (or the reason the cell was not run)."""
+    """A cell failed; the message names the failing instance ("modulator", "fed motor",
+    "reference motor") and gives the FMU's own message (or the reason the cell was not run)."""
 
 
 _LOG = {}                 # instance name -> list of (status, message), filled by _logger
@@ -125,7 +126,7 @@ class Runner:
             fmu = self._instance(role, fmu_file)
             initialize(fmu, fmu_file, params)
         except Exception as exc:
-            raise FmuError(self.error_text(role, exc)) from exc
+            raise FmuError(f"{role}: {self.error_text(role, exc)}") from exc
         return fmu
 
     def finish(self, role):
@@ -192,7 +193,7 @@ def reference_task(settings, slip, fs):
     try:
         fmu = r.initialize("reference motor", motor_params(settings, slip))
     except FmuError as exc:
-        return {"error": f"reference motor: {exc}"}
+        return {"error": str(exc)}
     try:
         i_ref = ideal_loop(fmu, r.motor, n, h)
     except FMICallException as exc:
@@ -224,7 +225,7 @@ def _run_cell(cell, settings, i_ref):
         raise FmuError(i_ref["error"])
     r = runner(settings)
     if cell["ntf_design"] == "motor_fir" and cell["band_zero"] and not r.band_zero_supported:
-        raise FmuError(f"{BAND_ZERO_VAR}: not supported by this FMU "
+        raise FmuError(f"modulator: {BAND_ZERO_VAR}: not supported by this FMU "
                        f"(no such parameter in {os.path.basename(settings['modulator'])}'s modelDescription)")
     fs, slip = float(cell["fs"]), float(cell["slip"])
     n, k_start = n_steps(settings, fs)
@@ -241,7 +242,7 @@ def _run_cell(cell, settings, i_ref):
         except FMICallException as exc:
             role = getattr(exc, "instance", "modulator")
             text = r.error_text(role, exc)
-            raise FmuError(text if role == "modulator" else f"{role}: {text}") from exc
+            raise FmuError(f"{role}: {text}") from exc
         finally:
             r.finish("fed motor")
     finally:

@@ -84,6 +84,15 @@ def worst_case(rows, slips):
     return out
 
 
+def distinct_decimals(values, least=1, most=4):
+    """The fewest decimals (least … most) at which the distinct `values` print distinctly."""
+    distinct = sorted(set(values))
+    for d in range(least, most + 1):
+        if len({f"{v:.{d}f}" for v in distinct}) == len(distinct):
+            return d
+    return most
+
+
 def _md_row(cells):
     return "| " + " | ".join(str(c) for c in cells) + " |"
 
@@ -159,8 +168,10 @@ def write_summary(path, rows, args, motor, run_info, n_cached, total_rows, past_
         L.append(_md_row(["rank", "design", "worst SNR [dB]", "at σ", "mean SNR [dB]",
                           "max switching rate [kHz]"]))
         L.append(_md_row(["---"] * 6))
+        dw = distinct_decimals([x[1] for x in wc[:10]], least=2)
+        dk = distinct_decimals([x[4] / 1e3 for x in wc[:10]])
         for n, (d, w, ws, mean, sw) in enumerate(wc[:10], 1):
-            L.append(_md_row([n, label(d), f"{w:.2f}", _g(ws), f"{mean:.2f}", f"{sw / 1e3:.1f}"]))
+            L.append(_md_row([n, label(d), f"{w:.{dw}f}", _g(ws), f"{mean:.2f}", f"{sw / 1e3:.{dk}f}"]))
         L.append("")
         front, best_snr = [], -math.inf
         for d, w, _, _, sw in sorted(wc, key=lambda x: (x[4], -x[1])):
@@ -169,8 +180,10 @@ def write_summary(path, rows, args, motor, run_info, n_cached, total_rows, past_
                 best_snr = w
         L.append("Pareto front of worst-case SNR against the highest switching rate (no other design "
                  "has both a higher worst-case SNR and a lower switching rate):\n")
+        dw = distinct_decimals([w for _, w, _ in front], least=2)
+        dk = distinct_decimals([sw / 1e3 for _, _, sw in front])
         for d, w, sw in front:
-            L.append(f"- {label(d)}: {w:.2f} dB, {sw / 1e3:.1f} kHz")
+            L.append(f"- {label(d)}: {w:.{dw}f} dB, {sw / 1e3:.{dk}f} kHz")
         L.append("")
 
     errs = [r for r in rows if r.get("error")]
