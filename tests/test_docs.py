@@ -4,7 +4,8 @@ executed, and the numbers its comments state are checked.
 
 Examples
   * README.md: every ```python fenced block, run with cwd = the repository root (its paths are
-    'dist/...'); ids README-1, README-2, ...
+    'dist/...'); ids README-1, README-2, ...; every ```sh block too (bash, cwd = the root, exit
+    status 0), but those of SH_SKIP, each with its reason; ids README-sh-1, ...
   * modelDescription/<Model>.html: every <pre> block, HTML entities unescaped, run with
     cwd = dist/ (the examples open '<Model>.fmu'); ids <Model>-1, <Model>-2, ...
   * test_packaged_doc_is_the_tested_one: documentation/index.html inside dist/<Model>.fmu holds
@@ -49,6 +50,15 @@ TIMEOUT_S = 300
 CLAIM = re.compile(r"^\s*print\(.*\)\s*#\s*about\s+(?P<n>[-+]?\d+(?:\.(?P<frac>\d+))?)(?![\d.eE])")
 PRE = re.compile(r"<pre(?:\s[^>]*)?>(.*?)</pre>", re.S | re.I)
 FENCE = re.compile(r"^```python[ \t]*\n(.*?)^```[ \t]*$", re.S | re.M)
+SH_FENCE = re.compile(r"^```sh[ \t]*\n(.*?)^```[ \t]*$", re.S | re.M)
+#: README shell blocks not run here: the first line of the block -> why
+SH_SKIP = {
+    "scripts/reproduce": "the two entry points themselves: scripts/test runs this suite (CI runs "
+                         "scripts/test); scripts/reproduce is the study that tests/test_study.py "
+                         "recomputes cell by cell",
+    "scripts/bench": "the benchmarks: minutes of wall-clock timing, meaningful only on a quiet machine",
+    ".venv/bin/dask scheduler": "a multi-host recipe: host A, its workers and the … grid are placeholders",
+}
 
 # Runs one block (argv[1]) unchanged; records (line, text) of the block's own print calls
 # into argv[2] as JSON, also on failure.
@@ -84,6 +94,32 @@ def pre_blocks(doc):
 
 def fragment_blocks(model):
     return pre_blocks((ROOT / "modelDescription" / f"{model}.html").read_text(encoding="utf-8"))
+
+
+def readme_sh_blocks():
+    text = (ROOT / "README.md").read_text(encoding="utf-8")
+    return SH_FENCE.findall(text)
+
+
+def sh_skip_reason(code):
+    first = code.strip().splitlines()[0]
+    return next((why for start, why in SH_SKIP.items() if first.startswith(start)), None)
+
+
+@pytest.mark.parametrize("code", readme_sh_blocks(), ids=lambda c: c.strip().split()[0])
+def test_readme_shell_block_runs(code):
+    why = sh_skip_reason(code)
+    if why is not None:
+        pytest.skip(why)
+    proc = subprocess.run(["bash", "-euo", "pipefail", "-c", code], cwd=ROOT, capture_output=True, text=True,
+                          timeout=TIMEOUT_S)
+    assert proc.returncode == 0, f"exit status {proc.returncode}\n{proc.stdout[-3000:]}\n{proc.stderr[-3000:]}"
+
+
+def test_every_sh_skip_names_a_readme_block():
+    firsts = [c.strip().splitlines()[0] for c in readme_sh_blocks()]
+    for start in SH_SKIP:
+        assert any(f.startswith(start) for f in firsts), f"SH_SKIP entry {start!r} matches no README block"
 
 
 def all_examples():
