@@ -15,8 +15,8 @@
 mod three_phase;
 
 use fmi_import::{Instance, Library, OK};
-use fmu_modulator::fmu as dsm;
-use fmu_motor::fmu as motor;
+use fmu_modulator::md as dsm;
+use fmu_motor::md as motor;
 use std::f64::consts::PI;
 use std::hint::black_box;
 use std::path::PathBuf;

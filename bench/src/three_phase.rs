@@ -4,8 +4,8 @@
 //! so the two wall times compare the masters, not the work.
 
 use fmi_import::{Instance, Library, OK};
-use fmu_modulator::fmu as dsm;
-use fmu_motor::fmu as motor;
+use fmu_modulator::md as dsm;
+use fmu_motor::md as motor;
 use std::f64::consts::PI;
 use std::time::Instant;
 

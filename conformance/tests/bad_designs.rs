@@ -7,7 +7,7 @@ mod common;
 
 use common::*;
 use fmi_import::{Instance, Library, ERROR, OK, WARNING};
-use fmu_modulator::fmu::{ntfdesign, vr};
+use fmu_modulator::md::{ntfdesign, vr};
 use std::time::{Duration, Instant};
 
 /// How long refusing a design may take.
@@ -475,7 +475,7 @@ fn orders_and_enumerations_beyond_their_range_are_refused() {
     }
     let kind = Kind::Motor;
     let lib = kind.load();
-    use fmu_motor::fmu::vr as m;
+    use fmu_motor::md::vr as m;
     let cases: Vec<(&str, Vec<P>)> = vec![
         ("model", vec![P::I(m::MODEL, 0)]),
         ("model", vec![P::I(m::MODEL, 3)]),

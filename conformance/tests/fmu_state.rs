@@ -15,14 +15,14 @@ use fmi_import::{ERROR, OK};
 fn configure(kind: Kind, inst: &dyn Slave, variant: u32) {
     match kind {
         Kind::Motor => {
-            use fmu_motor::fmu::vr;
+            use fmu_motor::md::vr;
             if variant % 2 == 1 {
                 assert_eq!(inst.set_integer(&[vr::MODEL], &[2]), OK);
                 assert_eq!(inst.set_real(&[vr::SLIP], &[0.05]), OK);
             }
         }
         Kind::Modulator => {
-            use fmu_modulator::fmu::{ntfdesign, vr};
+            use fmu_modulator::md::{ntfdesign, vr};
             let design = if variant % 2 == 1 {
                 ntfdesign::MOTOR_FIR
             } else {
@@ -337,11 +337,11 @@ fn a_forged_payload_with_a_valid_checksum_is_refused_or_restored_consistently() 
 fn changes(kind: Kind) -> [(&'static str, u32, i32); 2] {
     match kind {
         Kind::Motor => {
-            use fmu_motor::fmu::vr;
+            use fmu_motor::md::vr;
             [("valid", vr::P, 2), ("invalid", vr::P, 3)]
         }
         Kind::Modulator => {
-            use fmu_modulator::fmu::vr;
+            use fmu_modulator::md::vr;
             [("valid", vr::ORDER, 2), ("invalid", vr::ORDER, 9)]
         }
     }

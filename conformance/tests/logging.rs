@@ -50,7 +50,7 @@ fn messages_with_percent_signs_reach_a_c_formatting_logger_verbatim() {
         }
         if kind == Kind::Modulator {
             // ntf_custom text in an error: the JSON parser's reason, formatted verbatim too.
-            use fmu_modulator::fmu::{ntfdesign, vr};
+            use fmu_modulator::md::{ntfdesign, vr};
             let custom =
                 std::ffi::CString::new(format!("{{\"b\":[1,0],\"a\":[1,-2]}}{PERCENT}")).unwrap();
             let (r, i) = (vr::NTF_CUSTOM, vr::NTF_DESIGN);
@@ -103,7 +103,7 @@ fn fmi3_messages_with_percent_signs_reach_the_log_message_callback_verbatim() {
             );
         }
         if kind == Kind::Modulator {
-            use fmu_modulator::fmu::{ntfdesign, vr};
+            use fmu_modulator::md::{ntfdesign, vr};
             let custom =
                 std::ffi::CString::new(format!("{{\"b\":[1,0],\"a\":[1,-2]}}{PERCENT}")).unwrap();
             let (r, i) = (vr::NTF_CUSTOM, vr::NTF_DESIGN);
@@ -271,7 +271,7 @@ fn warnings_are_logged_as_warnings() {
 }
 
 fn warnings_are_logged_as_warnings_in(v: FmiVersion) {
-    use fmu_modulator::fmu::vr;
+    use fmu_modulator::md::vr;
     let lib = Kind::Modulator.load_as(v);
     let (inst, log) = lib.instantiate("warn", Kind::Modulator.guid(), false);
     let inst = inst.unwrap();

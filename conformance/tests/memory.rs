@@ -33,7 +33,7 @@ fn use_once(kind: Kind, lib: &Library) {
     assert_eq!(inst.free_state(s), OK);
     assert_eq!(inst.free_state(s2), OK);
     if kind == Kind::Modulator {
-        assert!(!inst.get_string(&[fmu_modulator::fmu::vr::NTF]).unwrap()[0].is_empty());
+        assert!(!inst.get_string(&[fmu_modulator::md::vr::NTF]).unwrap()[0].is_empty());
     }
     assert_eq!(inst.terminate(), OK);
     assert!(!log.lock().unwrap().is_empty());

@@ -9,7 +9,7 @@
 
 use fmi_import::{Instance, Library, OK, WARNING};
 use fmu_modulator::design::{impulse_l1_norm, Ntf};
-use fmu_modulator::fmu::{ntfdesign, vr, GUID};
+use fmu_modulator::md::{ntfdesign, vr, GUID};
 use fmu_modulator::modulator::Modulator;
 
 const V_FS: f64 = 320.0;

@@ -685,7 +685,7 @@ impl<'a> Fuzzer<'a> {
         }
         if s == WARNING && kind == Kind::Modulator {
             // The step in which the modulator overloads warns (logged only if warnings are on).
-            let vr_overload = fmu_modulator::fmu::vr::OVERLOAD;
+            let vr_overload = fmu_modulator::md::vr::OVERLOAD;
             if self.inst(i).get_boolean(&[vr_overload]) == Ok(vec![true]) {
                 return (name, s, vec![WARNING], Some(Model { time: t + h, ..m }));
             }

@@ -18,7 +18,7 @@ fn life(kind: Kind, lib: &Library, i: usize, barrier: Option<&Barrier>) -> Vec<u
     let inst = inst.unwrap();
     match kind {
         Kind::Motor => {
-            use fmu_motor::fmu::vr;
+            use fmu_motor::md::vr;
             if i % 2 == 1 {
                 assert_eq!(inst.set_integer(&[vr::MODEL], &[2]), OK);
             }
@@ -31,7 +31,7 @@ fn life(kind: Kind, lib: &Library, i: usize, barrier: Option<&Barrier>) -> Vec<u
             );
         }
         Kind::Modulator => {
-            use fmu_modulator::fmu::{ntfdesign, vr};
+            use fmu_modulator::md::{ntfdesign, vr};
             // Every thread designs a motor-aware FIR NTF (an SDP) at the same time.
             assert_eq!(
                 inst.set_integer(

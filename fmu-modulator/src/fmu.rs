@@ -9,10 +9,7 @@ use crate::noise;
 use drive_math::{admittance, bilinear};
 use fmi_export::{CoSimModel, Context, StateReader, StateWriter};
 
-mod md {
-    include!(concat!(env!("OUT_DIR"), "/model_description.rs"));
-}
-pub use md::{ntfdesign, vr, GUID, MODEL_IDENTIFIER, VARIABLES};
+use crate::md::{self, vr};
 
 /// Largest number of quantizer levels (beyond it a ΔΣ modulator is pointless).
 const MAX_LEVELS: i32 = 1 << 20;

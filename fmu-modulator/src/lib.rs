@@ -8,6 +8,7 @@ pub mod delsig;
 pub mod design;
 pub mod fir;
 pub mod fmu;
+pub mod md;
 pub mod modulator;
 pub mod noise;
 pub mod tf;

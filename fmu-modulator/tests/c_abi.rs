@@ -3,7 +3,7 @@
 
 use fmi_import::{Instance, Library, ERROR, OK};
 use fmu_modulator::design::Ntf;
-use fmu_modulator::fmu::{ntfdesign, vr, GUID};
+use fmu_modulator::md::{ntfdesign, vr, GUID};
 use fmu_modulator::modulator::Modulator;
 
 fn library() -> Library {

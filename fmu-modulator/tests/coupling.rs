@@ -4,7 +4,7 @@
 //! the step size, so any step sequence can be compared with that one run.
 
 use fmi_import::{Instance, Library, OK};
-use fmu_modulator::fmu::{ntfdesign, vr, GUID};
+use fmu_modulator::md::{ntfdesign, vr, GUID};
 
 const FS: f64 = 1e5;
 

@@ -5,7 +5,7 @@
 
 use fmi_export::VarType;
 use fmi_import::{Instance, Library, OK};
-use fmu_modulator::fmu::{ntfdesign, vr, GUID, VARIABLES};
+use fmu_modulator::md::{ntfdesign, vr, GUID, VARIABLES};
 
 const H: f64 = 1e-5;
 

@@ -4,7 +4,7 @@
 
 use fmi_import::{Instance, Library, ERROR, OK};
 use fmu_modulator::design::Ntf;
-use fmu_modulator::fmu::{ntfdesign, vr, GUID};
+use fmu_modulator::md::{ntfdesign, vr, GUID};
 use fmu_modulator::modulator::Modulator;
 
 const H: f64 = 1e-5;

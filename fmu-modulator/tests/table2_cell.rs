@@ -6,8 +6,8 @@
 //! 1e-9 dB.
 
 use fmi_import::{Instance, Library, OK};
-use fmu_modulator::fmu as modulator;
-use fmu_motor::fmu as motor;
+use fmu_modulator::md as modulator;
+use fmu_motor::md as motor;
 use std::path::Path;
 
 const H: f64 = 1e-5;

@@ -7,10 +7,7 @@ use crate::physics::{
 };
 use fmi_export::{CoSimModel, Context, StateReader, StateWriter};
 
-mod md {
-    include!(concat!(env!("OUT_DIR"), "/model_description.rs"));
-}
-pub use md::{motormodel, vr, GUID, MODEL_IDENTIFIER, VARIABLES};
+use crate::md::{self, motormodel, vr};
 
 /// Bound on the work of one fmi2DoStep of the nonlinear model, so that an absurd step size
 /// fails instead of hanging.

@@ -2,6 +2,7 @@
 //! from `fmi-export`.
 
 pub mod fmu;
+pub mod md;
 pub mod physics;
 
 fmi_export::export_fmi!(crate::fmu::InductionMotor);

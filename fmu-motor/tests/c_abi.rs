@@ -1,7 +1,7 @@
 //! The InductionMotor through its C ABI, loaded from the release `.so` with dlopen.
 
 use fmi_import::{Library, ERROR, OK};
-use fmu_motor::fmu::{vr, GUID};
+use fmu_motor::md::{vr, GUID};
 
 fn library() -> Library {
     Library::load(&fmi_import::release_library("fmu_motor")).unwrap()

@@ -1,7 +1,7 @@
 //! The steady start (`start_voltage`, `start_frequency`) through the C ABI of the release `.so`.
 
 use fmi_import::{Instance, Library, ERROR, OK, WARNING};
-use fmu_motor::fmu::{vr, GUID};
+use fmu_motor::md::{vr, GUID};
 use std::f64::consts::PI;
 
 fn library() -> Library {

@@ -9,10 +9,7 @@
 use crate::waveform::Waveform;
 use fmi_export::{CoSimModel, Context, StateReader, StateWriter};
 
-mod md {
-    include!(concat!(env!("OUT_DIR"), "/model_description.rs"));
-}
-pub use md::{vr, GUID, MODEL_IDENTIFIER, VARIABLES};
+use crate::md::{self, vr};
 
 pub struct ThreePhaseSource {
     waveform: Waveform,

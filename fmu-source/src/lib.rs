@@ -2,6 +2,7 @@
 //! ABI comes from `fmi-export`.
 
 pub mod fmu;
+pub mod md;
 pub mod waveform;
 
 fmi_export::export_fmi!(crate::fmu::ThreePhaseSource);

@@ -2,7 +2,7 @@
 //! the closed form of its documentation (written out here independently of `waveform`).
 
 use fmi_import::{Instance, Library, ERROR, OK};
-use fmu_source::fmu::{vr, GUID};
+use fmu_source::md::{vr, GUID};
 use std::f64::consts::PI;
 
 fn library() -> Library {

@@ -13,8 +13,8 @@ use std::os::raw::{c_char, c_int, c_void};
 use std::sync::Mutex;
 
 pub use fmi_import::CallbackFunctions;
-use fmu_modulator::fmu::vr as dvr;
-use fmu_motor::fmu::vr as mvr;
+use fmu_modulator::md::vr as dvr;
+use fmu_motor::md::vr as mvr;
 
 #[derive(Clone, Copy, Debug, PartialEq, Eq)]
 pub enum Kind {
@@ -36,8 +36,8 @@ impl Kind {
     }
     pub fn guid(self) -> &'static str {
         match self {
-            Kind::Motor => fmu_motor::fmu::GUID,
-            Kind::Modulator => fmu_modulator::fmu::GUID,
+            Kind::Motor => fmu_motor::md::GUID,
+            Kind::Modulator => fmu_modulator::md::GUID,
         }
     }
     pub fn other(self) -> Kind {
@@ -49,8 +49,8 @@ impl Kind {
     /// The generated variable table (from the model description XML).
     pub fn variables(self) -> &'static [Variable] {
         match self {
-            Kind::Motor => fmu_motor::fmu::VARIABLES,
-            Kind::Modulator => fmu_modulator::fmu::VARIABLES,
+            Kind::Motor => fmu_motor::md::VARIABLES,
+            Kind::Modulator => fmu_modulator::md::VARIABLES,
         }
     }
     pub fn variable(self, vr: u32, ty: VarType) -> Option<&'static Variable> {

@@ -2,7 +2,7 @@
 //! ([`Ntf::parse_custom`]).
 
 use super::{DesignContext, Ntf, NtfMethod};
-use crate::fmu::{ntfdesign, vr};
+use crate::md::{ntfdesign, vr};
 use fmi_export::{StateReader, StateWriter};
 
 /// The parameter `ntf_custom`, JSON.

@@ -1,7 +1,7 @@
 //! `ntf_design = delsig`: DELSIG's synthesizeNTF(order, osr, opt, h_inf, 0) ([`crate::delsig`]).
 
 use super::{DesignContext, Ntf, NtfMethod};
-use crate::fmu::{ntfdesign, vr};
+use crate::md::{ntfdesign, vr};
 use fmi_export::{StateReader, StateWriter};
 
 /// The parameters `order`, `osr` and `opt` (and the shared `h_inf`).

@@ -19,7 +19,7 @@ pub use delsig::Delsig;
 pub use motor_fir::MotorFir;
 pub use ntf::{impulse_l1_norm, Ntf, MAX_NTF_ORDER};
 
-use crate::fmu::{ntfdesign, vr};
+use crate::md::{ntfdesign, vr};
 use drive_math::ElectricalParams;
 use fmi_export::{StateReader, StateWriter};
 
@@ -335,7 +335,7 @@ mod tests {
     fn each_variable_has_one_owner_and_set_is_get() {
         use fmi_export::VarType;
         let mut d = Design::default();
-        for (k, v) in crate::fmu::VARIABLES.iter().enumerate() {
+        for (k, v) in crate::md::VARIABLES.iter().enumerate() {
             let x = 0.25 + k as f64;
             let owned = match v.ty {
                 VarType::Real => d.set_real(v.vr, x) && d.get_real(v.vr) == Some(x),

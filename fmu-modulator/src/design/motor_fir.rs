@@ -4,7 +4,7 @@
 
 use super::{check_slip, DesignContext, Ntf, NtfMethod};
 use crate::fir;
-use crate::fmu::{ntfdesign, vr};
+use crate::md::{ntfdesign, vr};
 use fmi_export::{StateReader, StateWriter};
 
 /// The parameters `fir_order`, `design_slip` (tunable: a change between steps re-designs)
