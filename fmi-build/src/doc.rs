@@ -3,31 +3,14 @@
 //! FMI 3.0 archive's page says so, lists FMI 3.0 types and `time`, and adds a generated fmpy
 //! example for FMI 3.0 and how the hand-written FMI 2.0 text maps onto it.
 
-use crate::package::FmiVersion;
-use crate::{ModelDescription, VarType};
+use crate::ModelDescription;
+use fmi_export::{type_name, FmiVersion, VarType};
 
 fn escape(s: &str) -> String {
     s.replace('&', "&amp;")
         .replace('<', "&lt;")
         .replace('>', "&gt;")
         .replace('"', "&quot;")
-}
-
-/// The FMI 2.0 page.
-pub fn index_html(md: &ModelDescription, xml: &str, fragment: &str) -> String {
-    index_html_for(FmiVersion::Fmi2, md, xml, fragment)
-}
-
-fn type_name(version: FmiVersion, t: VarType) -> &'static str {
-    match (version, t) {
-        (FmiVersion::Fmi3, VarType::Real) => "Float64",
-        (FmiVersion::Fmi3, VarType::Integer) => "Int32",
-        (_, VarType::Real) => "Real",
-        (_, VarType::Integer) => "Integer",
-        (_, VarType::Boolean) => "Boolean",
-        (_, VarType::String) => "String",
-        (_, VarType::Enumeration) => "Enumeration",
-    }
 }
 
 /// The generated FMI 3.0 part: an fmpy example that runs as it stands, and the mapping of the
@@ -80,12 +63,8 @@ names; in FMI 3.0 read <code>fmi3EnterInitializationMode(…, startTime, …)</c
     )
 }
 
-pub fn index_html_for(
-    version: FmiVersion,
-    md: &ModelDescription,
-    xml: &str,
-    fragment: &str,
-) -> String {
+/// The page of `version`'s archive.
+pub fn index_html(version: FmiVersion, md: &ModelDescription, xml: &str, fragment: &str) -> String {
     let mut rows = String::new();
     let time_vr = crate::time_value_reference(md);
     if version == FmiVersion::Fmi3 {

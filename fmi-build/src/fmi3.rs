@@ -10,6 +10,7 @@
 //! codes (`fmi2Error`, `fmi2ExitInitializationMode`) name the FMI 3.0 ones.
 
 use crate::dom::{self, Element};
+use fmi_export::{type_name, FmiVersion, VarType};
 use std::collections::HashMap;
 use std::fmt::Write as _;
 
@@ -324,9 +325,9 @@ pub fn model_description(xml: &str) -> Result<String, String> {
             return Err(format!("{whose}: exactly one type element expected"));
         };
         let no_types = Map::Refuse("TypeDefinitions are not carried to FMI 3.0 by fmi-build");
-        let (tag, type_attrs) = match ty.name.as_str() {
+        let (var_type, type_attrs) = match ty.name.as_str() {
             "Real" => (
-                "Float64",
+                VarType::Real,
                 attributes(
                     ty,
                     &whose,
@@ -347,7 +348,7 @@ pub fn model_description(xml: &str) -> Result<String, String> {
                 )?,
             ),
             "Integer" => (
-                "Int32",
+                VarType::Integer,
                 attributes(
                     ty,
                     &whose,
@@ -361,7 +362,7 @@ pub fn model_description(xml: &str) -> Result<String, String> {
                 )?,
             ),
             "Boolean" => (
-                "Boolean",
+                VarType::Boolean,
                 attributes(
                     ty,
                     &whose,
@@ -369,7 +370,7 @@ pub fn model_description(xml: &str) -> Result<String, String> {
                 )?,
             ),
             _ => (
-                "String",
+                VarType::String,
                 attributes(
                     ty,
                     &whose,
@@ -377,9 +378,10 @@ pub fn model_description(xml: &str) -> Result<String, String> {
                 )?,
             ),
         };
+        let tag = type_name(FmiVersion::Fmi3, var_type);
         write!(s, "    <{tag}").unwrap();
         write_attrs(&mut s, &common);
-        if tag == "String" {
+        if var_type == VarType::String {
             // FMI 3.0: the start value of a String is a child element.
             match type_attrs.iter().find(|(k, _)| k == "start") {
                 Some((_, v)) => writeln!(s, "><Start value=\"{}\"/></String>", escape(v)).unwrap(),
@@ -503,13 +505,7 @@ mod tests {
                     b.attr("valueReference"),
                     Some(a.value_reference.to_string().as_str())
                 );
-                let tag = match a.var_type {
-                    crate::VarType::Real => "Float64",
-                    crate::VarType::Integer => "Int32",
-                    crate::VarType::Boolean => "Boolean",
-                    _ => "String",
-                };
-                assert_eq!(b.name, tag);
+                assert_eq!(b.name, type_name(FmiVersion::Fmi3, a.var_type));
             }
             assert!(!out.contains("fmi2"), "{name}: {out}");
             let outputs = v3

@@ -6,22 +6,12 @@
 //! the GUID in the binary, the FMI 2.0 `guid` and the FMI 3.0 `instantiationToken` cannot
 //! differ.
 
+pub use fmi_export::VarType;
 use std::collections::{BTreeMap, HashSet};
 use std::fmt::Write as _;
 
 /// Placeholder for the GUID in the source XML, replaced when packaging.
 pub const GUID_PLACEHOLDER: &str = "@GUID@";
-
-#[derive(Clone, Copy, Debug, PartialEq, Eq)]
-pub enum VarType {
-    Real,
-    Integer,
-    Boolean,
-    String,
-    /// Parsed only to be refused: OSP libcosim and Ecos drop Enumeration variables and then
-    /// run the default model silently, so selectors are Integer parameters (see [`Selector`]).
-    Enumeration,
-}
 
 /// A selector: an Integer parameter whose values name alternatives (which NTF, which motor
 /// model). Declared in the XML's `VendorAnnotations` (tool `deltasigma-drive`) as
@@ -135,7 +125,11 @@ pub fn parse(xml: &str) -> Result<ModelDescription, String> {
                 Some("Integer") => VarType::Integer,
                 Some("Boolean") => VarType::Boolean,
                 Some("String") => VarType::String,
-                Some("Enumeration") => VarType::Enumeration,
+                // OSP libcosim and Ecos drop Enumeration variables and then run the default
+                // model silently, so selectors are Integer parameters (see [`Selector`]).
+                Some("Enumeration") => return Err(format!(
+                    "{name}: Enumeration variables are dropped by OSP libcosim and Ecos; declare it an Integer selector"
+                )),
                 _ => VarType::Real,
             },
             causality: sv.attr("causality").unwrap_or("local").to_string(),
@@ -191,12 +185,6 @@ fn check(md: &ModelDescription) -> Result<(), String> {
             if !md.units.contains(u) {
                 return Err(format!("{}: unit {u} not in UnitDefinitions", v.name));
             }
-        }
-        if v.var_type == VarType::Enumeration {
-            return Err(format!(
-                "{}: Enumeration variables are dropped by OSP libcosim and Ecos; declare it an Integer selector",
-                v.name
-            ));
         }
         if v.variability == "tunable" && v.var_type != VarType::Real {
             // the layer applies tunable parameters between steps on fmi2SetReal
@@ -354,19 +342,14 @@ pub fn generate_rust(md: &ModelDescription, xml: &str) -> String {
     .unwrap();
     writeln!(s, "pub const VARIABLES: &[fmi_export::Variable] = &[").unwrap();
     for v in &md.variables {
-        let ty = match v.var_type {
-            VarType::Real => "Real",
-            VarType::Integer | VarType::Enumeration => "Integer",
-            VarType::Boolean => "Boolean",
-            VarType::String => "String",
-        };
+        let ty = format!("{:?}", v.var_type);
         let start = match (&v.start, v.var_type) {
             (None, _) => "None".to_string(),
             (Some(x), VarType::Real) => format!(
                 "Some(fmi_export::Start::Real({:?}))",
                 x.parse::<f64>().expect("Real start")
             ),
-            (Some(x), VarType::Integer | VarType::Enumeration) => {
+            (Some(x), VarType::Integer) => {
                 format!(
                     "Some(fmi_export::Start::Integer({}))",
                     x.parse::<i32>().expect("Integer start")

@@ -3,7 +3,7 @@
 //! `.html` (paths relative to the workspace).
 //! `fmi-build describe [--fmi3] <ModelIdentifier>`: prints the modelDescription.xml it packages.
 
-use fmi_build::package::FmiVersion;
+use fmi_export::FmiVersion;
 
 fn usage() -> ! {
     eprintln!("usage: fmi-build package [--fmi3] <ModelIdentifier> <shared object> <out.fmu>");

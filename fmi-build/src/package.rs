@@ -1,24 +1,16 @@
 //! Packaging of an `.fmu` archive with the `zip` crate, FMI 2.0 or FMI 3.0 layout, from the
 //! one source XML and the one shared object (which exports both ABIs).
 
+use fmi_export::FmiVersion;
 use std::io::Write;
 use std::path::Path;
 use zip::write::SimpleFileOptions;
 
-/// Which standard an archive follows.
-#[derive(Clone, Copy, Debug, PartialEq, Eq)]
-pub enum FmiVersion {
-    Fmi2,
-    Fmi3,
-}
-
-impl FmiVersion {
-    /// The platform directory under `binaries/`.
-    pub fn platform(self) -> &'static str {
-        match self {
-            FmiVersion::Fmi2 => "linux64",
-            FmiVersion::Fmi3 => "x86_64-linux",
-        }
+/// The platform directory under `binaries/` of `version`'s archive.
+pub fn platform(version: FmiVersion) -> &'static str {
+    match version {
+        FmiVersion::Fmi2 => "linux64",
+        FmiVersion::Fmi3 => "x86_64-linux",
     }
 }
 
@@ -44,7 +36,7 @@ pub fn package(
     let xml = model_description(version, source_xml)?;
     let so =
         std::fs::read(shared_object).map_err(|e| format!("{}: {e}", shared_object.display()))?;
-    let html = crate::doc::index_html_for(version, &md, source_xml, doc_fragment);
+    let html = crate::doc::index_html(version, &md, source_xml, doc_fragment);
     if let Some(dir) = out.parent() {
         std::fs::create_dir_all(dir).map_err(|e| format!("{}: {e}", dir.display()))?;
     }
@@ -56,7 +48,7 @@ pub fn package(
     let entries: [(String, &[u8], u32); 3] = [
         ("modelDescription.xml".into(), xml.as_bytes(), 0o644),
         (
-            format!("binaries/{}/{}.so", version.platform(), md.model_identifier),
+            format!("binaries/{}/{}.so", platform(version), md.model_identifier),
             &so,
             0o755,
         ),
@@ -70,20 +62,4 @@ pub fn package(
     zip.finish()
         .map_err(|e| format!("{}: {e}", out.display()))?;
     Ok(())
-}
-
-/// The FMI 2.0 archive (as before FMI 3.0 support).
-pub fn package_fmu(
-    source_xml: &str,
-    doc_fragment: &str,
-    shared_object: &Path,
-    out: &Path,
-) -> Result<(), String> {
-    package(
-        FmiVersion::Fmi2,
-        source_xml,
-        doc_fragment,
-        shared_object,
-        out,
-    )
 }

@@ -5,7 +5,7 @@
 //! FMI 3.0 up to names and pointer types. Together with the adapters and the logger sinks this
 //! is the only `unsafe` of the workspace's FMUs.
 
-use crate::core::{Instance, Op, Phase, Status, Version};
+use crate::core::{FmiVersion, Instance, Op, Phase, Status};
 use crate::CoSimModel;
 use std::ffi::CStr;
 use std::os::raw::{c_char, c_void};
@@ -16,17 +16,17 @@ const FMI3_INSTANCE: u64 = 0x464d_4933_494e_5354;
 const FMI2_STATE: u64 = 0x464d_4932_5354_4154;
 const FMI3_STATE: u64 = 0x464d_4933_5354_4154;
 
-fn instance_magic(v: Version) -> u64 {
+fn instance_magic(v: FmiVersion) -> u64 {
     match v {
-        Version::Fmi2 => FMI2_INSTANCE,
-        Version::Fmi3 => FMI3_INSTANCE,
+        FmiVersion::Fmi2 => FMI2_INSTANCE,
+        FmiVersion::Fmi3 => FMI3_INSTANCE,
     }
 }
 
-fn state_magic(v: Version) -> u64 {
+fn state_magic(v: FmiVersion) -> u64 {
     match v {
-        Version::Fmi2 => FMI2_STATE,
-        Version::Fmi3 => FMI3_STATE,
+        FmiVersion::Fmi2 => FMI2_STATE,
+        FmiVersion::Fmi3 => FMI3_STATE,
     }
 }
 
@@ -65,7 +65,7 @@ pub fn into_handle<M: CoSimModel>(inst: Instance<M>) -> *mut c_void {
 /// `c` is NULL or a pointer the master got from this library's instantiate function.
 #[inline]
 pub unsafe fn with_instance<M: CoSimModel>(
-    version: Version,
+    version: FmiVersion,
     c: *mut c_void,
     function: &str,
     f: impl FnOnce(&mut Instance<M>) -> Status,
@@ -104,7 +104,7 @@ pub unsafe fn with_instance<M: CoSimModel>(
 ///
 /// # Safety
 /// As [`with_instance`]; `c` is not used afterwards.
-pub unsafe fn free_instance<M: CoSimModel>(version: Version, c: *mut c_void) {
+pub unsafe fn free_instance<M: CoSimModel>(version: FmiVersion, c: *mut c_void) {
     if c.is_null() {
         return;
     }
@@ -181,7 +181,7 @@ pub unsafe fn c_strs<'a>(p: *const *const c_char, n: usize) -> Result<Vec<&'a st
 
 /// # Safety
 /// `s` NULL or an FMU state handle made by this library.
-unsafe fn saved_state<'a>(version: Version, s: *mut c_void) -> Option<&'a mut SavedState> {
+unsafe fn saved_state<'a>(version: FmiVersion, s: *mut c_void) -> Option<&'a mut SavedState> {
     if s.is_null() {
         return None;
     }

@@ -4,12 +4,12 @@
 //! and the variadic `fmi2CallbackLogger`, always called with the format `"%s"`.
 
 use crate::abi::{self, c_str, c_strs, slice, slice_mut};
-use crate::core::{Instance, Logger, Op, Sink, Status, StatusFn, Version};
+use crate::core::{FmiVersion, Instance, Logger, Op, Sink, Status, StatusFn};
 use crate::{CoSimModel, VarType};
 use std::ffi::CString;
 use std::os::raw::{c_char, c_int, c_uint, c_void};
 
-const V: Version = Version::Fmi2;
+const V: FmiVersion = FmiVersion::Fmi2;
 
 /// `fmi2CallbackLogger`: variadic, so the message is always passed as the argument of a
 /// `"%s"` format (a `%` in a message must not be interpreted by the master's printf).

@@ -11,12 +11,12 @@
 //! Execution, Event Mode, Configuration Mode, clocks, derivatives, dependencies).
 
 use crate::abi::{self, c_str, c_strs, slice, slice_mut};
-use crate::core::{Instance, Logger, Op, Sink, Status, Version};
+use crate::core::{FmiVersion, Instance, Logger, Op, Sink, Status};
 use crate::{CoSimModel, VarType};
 use std::ffi::CString;
 use std::os::raw::{c_char, c_int, c_void};
 
-const V: Version = Version::Fmi3;
+const V: FmiVersion = FmiVersion::Fmi3;
 
 /// `fmi3LogMessageCallback(instanceEnvironment, status, category, message)`.
 pub type LogMessageFn = unsafe extern "C" fn(*mut c_void, c_int, *const c_char, *const c_char);

@@ -23,8 +23,9 @@ pub mod core;
 pub mod fmi2;
 pub mod fmi3;
 
+pub use crate::core::machine::{type_name, VERSIONS};
 pub use crate::core::state;
-pub use crate::core::{Instance, Logger, Phase, Status, Version};
+pub use crate::core::{FmiVersion, Instance, Logger, Phase, Status};
 pub use state::{StateReader, StateWriter};
 
 #[derive(Clone, Copy, Debug, PartialEq, Eq, Hash)]
@@ -35,6 +36,15 @@ pub enum VarType {
     Integer,
     Boolean,
     String,
+}
+
+impl VarType {
+    pub const ALL: [VarType; 4] = [
+        VarType::Real,
+        VarType::Integer,
+        VarType::Boolean,
+        VarType::String,
+    ];
 }
 
 #[derive(Clone, Copy, Debug, PartialEq, Eq, Hash)]

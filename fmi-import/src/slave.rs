@@ -5,46 +5,9 @@
 //! version, for tests that check messages.
 
 use crate::{fmi3, FmuState, Library, Log, OK};
+pub use fmi_export::{FmiVersion, VERSIONS};
 use std::os::raw::c_void;
 use std::path::Path;
-
-#[derive(Clone, Copy, Debug, PartialEq, Eq, Hash)]
-pub enum FmiVersion {
-    Fmi2,
-    Fmi3,
-}
-
-pub const VERSIONS: [FmiVersion; 2] = [FmiVersion::Fmi2, FmiVersion::Fmi3];
-
-impl FmiVersion {
-    /// The name in this version of an FMI 2.0 function or type name (`"fmi2GetReal"` →
-    /// `"fmi3GetFloat64"`, `"Real"` → `"Float64"`, a state name → its FMI 3.0 name).
-    pub fn name(self, fmi2: &str) -> String {
-        if self == FmiVersion::Fmi2 {
-            return fmi2.to_string();
-        }
-        let mapped = match fmi2 {
-            "Real" => "Float64",
-            "Integer" => "Int32",
-            "StepComplete" => "StepMode",
-            "Error" => "Terminated",
-            "fmi2Instantiate" => "fmi3InstantiateCoSimulation",
-            "fmi2SetupExperiment" => "fmi3EnterInitializationMode",
-            "fmi2GetReal" => "fmi3GetFloat64",
-            "fmi2SetReal" => "fmi3SetFloat64",
-            "fmi2GetInteger" => "fmi3GetInt32",
-            "fmi2SetInteger" => "fmi3SetInt32",
-            "fmi2GetFMUstate" => "fmi3GetFMUState",
-            "fmi2SetFMUstate" => "fmi3SetFMUState",
-            "fmi2FreeFMUstate" => "fmi3FreeFMUState",
-            "fmi2SerializedFMUstateSize" => "fmi3SerializedFMUStateSize",
-            "fmi2SerializeFMUstate" => "fmi3SerializeFMUState",
-            "fmi2DeSerializeFMUstate" => "fmi3DeserializeFMUState",
-            other => return other.replacen("fmi2", "fmi3", 1),
-        };
-        mapped.to_string()
-    }
-}
 
 /// The operations a test performs on an instance, in either version.
 pub trait Slave {

@@ -5,7 +5,7 @@
 //! results to status codes; every message names the adapter's function.
 
 use super::logger::Logger;
-use super::machine::{self, Op, Phase, Version};
+use super::machine::{self, FmiVersion, Op, Phase};
 use super::state::{self, StateWriter};
 use crate::{Causality, CoSimModel, Context, Start, VarType, Variability, Variable};
 use std::ffi::CString;
@@ -53,7 +53,7 @@ pub fn independent_variable(variables: &[Variable]) -> Variable {
 pub struct Instance<M: CoSimModel> {
     pub(crate) model: M,
     pub(crate) logger: Logger,
-    version: Version,
+    version: FmiVersion,
     pub(crate) phase: Phase,
     time: f64,
     start_time: f64,
@@ -67,12 +67,13 @@ pub struct Instance<M: CoSimModel> {
 }
 
 impl<M: CoSimModel> Instance<M> {
-    pub fn new(version: Version, logger: Logger) -> Self {
+    pub fn new(version: FmiVersion, logger: Logger) -> Self {
         assert!(
             M::VARIABLES.len() < TIME_INDEX as usize,
             "too many variables"
         );
-        let time_variable = (version == Version::Fmi3).then(|| independent_variable(M::VARIABLES));
+        let time_variable =
+            (version == FmiVersion::Fmi3).then(|| independent_variable(M::VARIABLES));
         let max_vr = M::VARIABLES
             .iter()
             .map(|v| v.vr)
@@ -114,7 +115,7 @@ impl<M: CoSimModel> Instance<M> {
         }
     }
 
-    pub fn version(&self) -> Version {
+    pub fn version(&self) -> FmiVersion {
         self.version
     }
     pub fn phase(&self) -> Phase {

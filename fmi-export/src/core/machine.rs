@@ -14,9 +14,34 @@ use crate::VarType;
 
 /// Which FMI the instance was created through (the adapter that owns it).
 #[derive(Clone, Copy, Debug, PartialEq, Eq, Hash)]
-pub enum Version {
+pub enum FmiVersion {
     Fmi2,
     Fmi3,
+}
+
+/// Both versions, FMI 2.0 first.
+pub const VERSIONS: [FmiVersion; 2] = [FmiVersion::Fmi2, FmiVersion::Fmi3];
+
+impl FmiVersion {
+    /// The name in this version of an FMI 2.0 function, status code, type or state name
+    /// (`"fmi2GetReal"` → `"fmi3GetFloat64"`, `"Real"` → `"Float64"`, `"StepComplete"` →
+    /// `"StepMode"`), from the tables below; any other `fmi2…` word keeps its stem.
+    pub fn name(self, fmi2: &str) -> String {
+        use FmiVersion::{Fmi2, Fmi3};
+        if self == Fmi2 {
+            return fmi2.to_string();
+        }
+        if let Some(t) = VarType::ALL.iter().find(|t| type_name(Fmi2, **t) == fmi2) {
+            return type_name(Fmi3, *t).to_string();
+        }
+        if let Some(p) = Phase::ALL.iter().find(|p| p.name(Fmi2) == fmi2) {
+            return p.name(Fmi3).to_string();
+        }
+        match fmi3_name_of(fmi2) {
+            Some(n) => n.to_string(),
+            None => fmi2.replacen("fmi2", "fmi3", 1),
+        }
+    }
 }
 
 /// The states of the co-simulation state machine that a synchronous slave without event mode
@@ -53,17 +78,17 @@ impl Phase {
     }
 
     /// The state's name in `version`'s standard, as log messages use it.
-    pub fn name(self, version: Version) -> &'static str {
+    pub fn name(self, version: FmiVersion) -> &'static str {
         match (version, self) {
             (_, Phase::Instantiated) => "Instantiated",
             (_, Phase::InitializationMode) => "InitializationMode",
-            (Version::Fmi2, Phase::StepComplete) => "StepComplete",
-            (Version::Fmi3, Phase::StepComplete) => "StepMode",
-            (Version::Fmi2, Phase::StepFailed) => "StepFailed",
-            (Version::Fmi3, Phase::StepFailed) => "StepDiscarded",
+            (FmiVersion::Fmi2, Phase::StepComplete) => "StepComplete",
+            (FmiVersion::Fmi3, Phase::StepComplete) => "StepMode",
+            (FmiVersion::Fmi2, Phase::StepFailed) => "StepFailed",
+            (FmiVersion::Fmi3, Phase::StepFailed) => "StepDiscarded",
             (_, Phase::Terminated) => "Terminated",
-            (Version::Fmi2, Phase::Error) => "Error",
-            (Version::Fmi3, Phase::Error) => "Terminated",
+            (FmiVersion::Fmi2, Phase::Error) => "Error",
+            (FmiVersion::Fmi3, Phase::Error) => "Terminated",
         }
     }
 }
@@ -140,7 +165,7 @@ const SETTABLE: Phases = Phases::of(&[Instantiated, InitializationMode, StepComp
 
 /// THE table: the phases in which `op` may be called through `version`'s interface. A call in
 /// any other phase is refused with fmi2Error/fmi3Error and a log, and changes nothing.
-pub const fn allowed(version: Version, op: Op) -> Phases {
+pub const fn allowed(version: FmiVersion, op: Op) -> Phases {
     match (version, op) {
         (_, Op::Instantiate | Op::FreeInstance | Op::SetDebugLogging | Op::Reset) => Phases::ALL,
         (
@@ -152,38 +177,38 @@ pub const fn allowed(version: Version, op: Op) -> Phases {
             | Op::SerializeFmuState
             | Op::DeserializeFmuState,
         ) => Phases::ALL,
-        (Version::Fmi2, Op::SetupExperiment) => Phases::of(&[Instantiated]),
-        (Version::Fmi3, Op::SetupExperiment) => Phases::NONE,
+        (FmiVersion::Fmi2, Op::SetupExperiment) => Phases::of(&[Instantiated]),
+        (FmiVersion::Fmi3, Op::SetupExperiment) => Phases::NONE,
         (_, Op::EnterInitializationMode) => Phases::of(&[Instantiated]),
         (_, Op::ExitInitializationMode) => Phases::of(&[InitializationMode]),
         (_, Op::Terminate) => Phases::of(&[StepComplete, StepFailed]),
         // FMI 3.0 §2.3.2: in Instantiated a get returns start values (the variable rules
         // refuse variables that have none).
-        (Version::Fmi2, Op::Get(_)) => READABLE_FMI2,
-        (Version::Fmi3, Op::Get(_)) => Phases::ALL,
+        (FmiVersion::Fmi2, Op::Get(_)) => READABLE_FMI2,
+        (FmiVersion::Fmi3, Op::Get(_)) => Phases::ALL,
         (_, Op::Set(_)) => SETTABLE,
         (_, Op::DoStep) => Phases::of(&[StepComplete]),
         // FMI 2.0 §4.2.4: stepComplete, stepInProgress, stepFailed and terminated (not error).
-        (Version::Fmi2, Op::GetStatus(_)) => Phases::of(&[StepComplete, StepFailed, Terminated]),
-        (Version::Fmi3, Op::GetStatus(_)) => Phases::NONE,
+        (FmiVersion::Fmi2, Op::GetStatus(_)) => Phases::of(&[StepComplete, StepFailed, Terminated]),
+        (FmiVersion::Fmi3, Op::GetStatus(_)) => Phases::NONE,
     }
 }
 
 /// FMI 2.0 type names (as in `fmi2GetReal`), FMI 3.0 ones (as in `fmi3GetFloat64`).
-pub fn type_name(version: Version, t: VarType) -> &'static str {
+pub fn type_name(version: FmiVersion, t: VarType) -> &'static str {
     match (version, t) {
-        (Version::Fmi2, VarType::Real) => "Real",
-        (Version::Fmi2, VarType::Integer) => "Integer",
-        (Version::Fmi3, VarType::Real) => "Float64",
-        (Version::Fmi3, VarType::Integer) => "Int32",
+        (FmiVersion::Fmi2, VarType::Real) => "Real",
+        (FmiVersion::Fmi2, VarType::Integer) => "Integer",
+        (FmiVersion::Fmi3, VarType::Real) => "Float64",
+        (FmiVersion::Fmi3, VarType::Integer) => "Int32",
         (_, VarType::Boolean) => "Boolean",
         (_, VarType::String) => "String",
     }
 }
 
 /// The C function through which `version` performs `op`.
-pub fn function_name(version: Version, op: Op) -> &'static str {
-    use Version::*;
+pub fn function_name(version: FmiVersion, op: Op) -> &'static str {
+    use FmiVersion::*;
     match (version, op) {
         (Fmi2, Op::Instantiate) => "fmi2Instantiate",
         (Fmi3, Op::Instantiate) => "fmi3InstantiateCoSimulation",
@@ -293,8 +318,8 @@ pub fn fmi3_name_of(fmi2: &str) -> Option<&'static str> {
     }
     OPS.iter()
         .filter(|op| !matches!(op, Op::GetStatus(_)))
-        .find(|op| function_name(Version::Fmi2, **op) == fmi2)
-        .map(|op| function_name(Version::Fmi3, *op))
+        .find(|op| function_name(FmiVersion::Fmi2, **op) == fmi2)
+        .map(|op| function_name(FmiVersion::Fmi3, *op))
 }
 
 #[cfg(test)]
@@ -305,11 +330,11 @@ mod tests {
     fn phase_codes_round_trip_and_every_phase_has_a_name() {
         for p in Phase::ALL {
             assert_eq!(Phase::from_code(p.code()), Some(p));
-            assert!(!p.name(Version::Fmi2).is_empty() && !p.name(Version::Fmi3).is_empty());
+            assert!(!p.name(FmiVersion::Fmi2).is_empty() && !p.name(FmiVersion::Fmi3).is_empty());
         }
         assert_eq!(Phase::from_code(6), None);
-        assert_eq!(Phase::StepComplete.name(Version::Fmi3), "StepMode");
-        assert_eq!(Phase::Error.name(Version::Fmi3), "Terminated");
+        assert_eq!(Phase::StepComplete.name(FmiVersion::Fmi3), "StepMode");
+        assert_eq!(Phase::Error.name(FmiVersion::Fmi3), "Terminated");
     }
 
     #[test]
@@ -324,7 +349,7 @@ mod tests {
     #[test]
     fn the_versions_differ_only_where_the_standards_do() {
         for op in OPS {
-            let (a, b) = (allowed(Version::Fmi2, op), allowed(Version::Fmi3, op));
+            let (a, b) = (allowed(FmiVersion::Fmi2, op), allowed(FmiVersion::Fmi3, op));
             match op {
                 Op::SetupExperiment | Op::GetStatus(_) => assert_eq!(b, Phases::NONE, "{op:?}"),
                 Op::Get(_) => {
@@ -342,18 +367,18 @@ mod tests {
     #[test]
     fn names_follow_each_standard() {
         assert_eq!(
-            function_name(Version::Fmi2, Op::Get(VarType::Real)),
+            function_name(FmiVersion::Fmi2, Op::Get(VarType::Real)),
             "fmi2GetReal"
         );
         assert_eq!(
-            function_name(Version::Fmi3, Op::Get(VarType::Real)),
+            function_name(FmiVersion::Fmi3, Op::Get(VarType::Real)),
             "fmi3GetFloat64"
         );
         assert_eq!(
-            function_name(Version::Fmi3, Op::DeserializeFmuState),
+            function_name(FmiVersion::Fmi3, Op::DeserializeFmuState),
             "fmi3DeserializeFMUState"
         );
-        assert_eq!(type_name(Version::Fmi3, VarType::Integer), "Int32");
+        assert_eq!(type_name(FmiVersion::Fmi3, VarType::Integer), "Int32");
         assert_eq!(fmi3_name_of("fmi2Error"), Some("fmi3Error"));
         assert_eq!(
             fmi3_name_of("fmi2ExitInitializationMode"),
@@ -363,5 +388,27 @@ mod tests {
         assert_eq!(fmi3_name_of("fmi2"), Some("fmi3"));
         assert_eq!(fmi3_name_of("fmi2GetRealStatus"), None);
         assert_eq!(fmi3_name_of("fmi2CancelStep"), None);
+    }
+
+    #[test]
+    fn fmi2_names_translate_to_fmi3() {
+        for (fmi2, fmi3) in [
+            ("Real", "Float64"),
+            ("Integer", "Int32"),
+            ("Boolean", "Boolean"),
+            ("StepComplete", "StepMode"),
+            ("Error", "Terminated"),
+            ("Instantiated", "Instantiated"),
+            ("fmi2Instantiate", "fmi3InstantiateCoSimulation"),
+            ("fmi2SetupExperiment", "fmi3EnterInitializationMode"),
+            ("fmi2GetInteger", "fmi3GetInt32"),
+            ("fmi2DeSerializeFMUstate", "fmi3DeserializeFMUState"),
+            ("fmi2DoStep", "fmi3DoStep"),
+            ("fmi2GetRealStatus", "fmi3GetRealStatus"),
+            ("fmi2OK", "fmi3OK"),
+        ] {
+            assert_eq!(FmiVersion::Fmi3.name(fmi2), fmi3);
+            assert_eq!(FmiVersion::Fmi2.name(fmi2), fmi2);
+        }
     }
 }

@@ -17,7 +17,7 @@ pub mod state;
 
 pub use instance::{independent_value_reference, independent_variable, Instance, Status};
 pub use logger::{Logger, Sink};
-pub use machine::{Op, Phase, Phases, StatusFn, Version};
+pub use machine::{FmiVersion, Op, Phase, Phases, StatusFn};
 
 #[cfg(test)]
 mod tests;

@@ -4,7 +4,7 @@
 //! messages in each version's names, FMI 3.0's independent variable, start values, tuning,
 //! warnings, and FMU state (also across versions).
 
-use super::machine::{allowed, OPS};
+use super::machine::{allowed, OPS, VERSIONS};
 use super::*;
 use crate::{
     Causality, CoSimModel, Context, Start, StateReader, StateWriter, VarType, Variability, Variable,
@@ -211,7 +211,7 @@ impl CoSimModel for Model {
 
 type Log = Rc<RefCell<Vec<(Status, String, String)>>>;
 
-fn instance(version: Version) -> (Instance<Model>, Log) {
+fn instance(version: FmiVersion) -> (Instance<Model>, Log) {
     let log: Log = Rc::default();
     let l = log.clone();
     let sink: Sink =
@@ -234,15 +234,14 @@ fn errors(log: &Log) -> Vec<String> {
 }
 
 const H: f64 = 0.1;
-const VERSIONS: [Version; 2] = [Version::Fmi2, Version::Fmi3];
 
 fn enter(inst: &mut Instance<Model>) -> Status {
     match inst.version() {
-        Version::Fmi2 => {
+        FmiVersion::Fmi2 => {
             assert_eq!(inst.setup_experiment(None, 0.0, None), Status::Ok);
             inst.enter_initialization_mode()
         }
-        Version::Fmi3 => inst.enter_initialization_mode_with(None, 0.0, None),
+        FmiVersion::Fmi3 => inst.enter_initialization_mode_with(None, 0.0, None),
     }
 }
 
@@ -276,7 +275,7 @@ fn drive(inst: &mut Instance<Model>, phase: Phase) {
 /// The standards' tables, written out here independently of `machine.rs`: FMI 2.0 §4.2.4
 /// (co-simulation, synchronous) and FMI 3.0 §2.3 and §4.2 (Co-Simulation, no Event Mode, where
 /// Error is Terminated).
-fn standard_allows(version: Version, op: Op, phase: Phase) -> bool {
+fn standard_allows(version: FmiVersion, op: Op, phase: Phase) -> bool {
     use Phase::*;
     let fmi3_phase = match phase {
         Error => Terminated,
@@ -293,17 +292,17 @@ fn standard_allows(version: Version, op: Op, phase: Phase) -> bool {
             | Op::SerializeFmuState
             | Op::DeserializeFmuState,
         ) => true,
-        (Version::Fmi2, Op::SetupExperiment) => phase == Instantiated,
-        (Version::Fmi3, Op::SetupExperiment | Op::GetStatus(_)) => false,
+        (FmiVersion::Fmi2, Op::SetupExperiment) => phase == Instantiated,
+        (FmiVersion::Fmi3, Op::SetupExperiment | Op::GetStatus(_)) => false,
         (_, Op::EnterInitializationMode) => phase == Instantiated,
         (_, Op::ExitInitializationMode) => phase == InitializationMode,
-        (Version::Fmi2, Op::Terminate) => matches!(phase, StepComplete | StepFailed),
-        (Version::Fmi3, Op::Terminate) => fmi3_phase == StepComplete || phase == StepFailed,
-        (Version::Fmi2, Op::Get(_)) => phase != Instantiated,
-        (Version::Fmi3, Op::Get(_)) => true,
+        (FmiVersion::Fmi2, Op::Terminate) => matches!(phase, StepComplete | StepFailed),
+        (FmiVersion::Fmi3, Op::Terminate) => fmi3_phase == StepComplete || phase == StepFailed,
+        (FmiVersion::Fmi2, Op::Get(_)) => phase != Instantiated,
+        (FmiVersion::Fmi3, Op::Get(_)) => true,
         (_, Op::Set(_)) => matches!(phase, Instantiated | InitializationMode | StepComplete),
         (_, Op::DoStep) => phase == StepComplete,
-        (Version::Fmi2, Op::GetStatus(_)) => {
+        (FmiVersion::Fmi2, Op::GetStatus(_)) => {
             matches!(phase, StepComplete | StepFailed | Terminated)
         }
     }
@@ -332,12 +331,12 @@ fn perform(inst: &mut Instance<Model>, op: Op) -> Option<Status> {
         Op::Instantiate | Op::FreeInstance => return None,
         Op::SetDebugLogging => inst.set_debug_logging(true, &["logInfo", "logStatusError"]),
         Op::SetupExperiment => match inst.version() {
-            Version::Fmi2 => inst.setup_experiment(Some(1e-6), 0.0, Some(1.0)),
-            Version::Fmi3 => inst.require(op).err().unwrap_or(Status::Ok),
+            FmiVersion::Fmi2 => inst.setup_experiment(Some(1e-6), 0.0, Some(1.0)),
+            FmiVersion::Fmi3 => inst.require(op).err().unwrap_or(Status::Ok),
         },
         Op::EnterInitializationMode => match inst.version() {
-            Version::Fmi2 => inst.enter_initialization_mode(),
-            Version::Fmi3 => inst.enter_initialization_mode_with(Some(1e-6), 0.0, Some(1.0)),
+            FmiVersion::Fmi2 => inst.enter_initialization_mode(),
+            FmiVersion::Fmi3 => inst.enter_initialization_mode_with(Some(1e-6), 0.0, Some(1.0)),
         },
         Op::ExitInitializationMode => inst.exit_initialization_mode(),
         Op::Terminate => inst.terminate(),
@@ -488,11 +487,11 @@ fn transitions() {
         // A start time moves the clock.
         let mut inst = instance(version).0;
         match version {
-            Version::Fmi2 => {
+            FmiVersion::Fmi2 => {
                 assert_eq!(inst.setup_experiment(None, 2.5, None), Status::Ok);
                 assert_eq!(inst.enter_initialization_mode(), Status::Ok);
             }
-            Version::Fmi3 => assert_eq!(
+            FmiVersion::Fmi3 => assert_eq!(
                 inst.enter_initialization_mode_with(None, 2.5, None),
                 Status::Ok
             ),
@@ -508,15 +507,15 @@ fn experiment_arguments_are_checked_all_or_nothing() {
     for version in VERSIONS {
         let (mut inst, log) = instance(version);
         let mut call = |tol: Option<f64>, start: f64, stop: Option<f64>| match version {
-            Version::Fmi2 => inst.setup_experiment(tol, start, stop),
-            Version::Fmi3 => inst.enter_initialization_mode_with(tol, start, stop),
+            FmiVersion::Fmi2 => inst.setup_experiment(tol, start, stop),
+            FmiVersion::Fmi3 => inst.enter_initialization_mode_with(tol, start, stop),
         };
         assert_eq!(call(None, f64::NAN, None), Status::Error);
         assert_eq!(call(Some(-1.0), 0.0, None), Status::Error);
         assert_eq!(call(None, 1.0, Some(0.5)), Status::Error);
         let f = match version {
-            Version::Fmi2 => "fmi2SetupExperiment",
-            Version::Fmi3 => "fmi3EnterInitializationMode",
+            FmiVersion::Fmi2 => "fmi2SetupExperiment",
+            FmiVersion::Fmi3 => "fmi3EnterInitializationMode",
         };
         assert_eq!(
             errors(&log),
@@ -539,8 +538,8 @@ fn variable_rules_with_each_versions_names() {
     for version in VERSIONS {
         let (mut inst, log) = instance(version);
         let (real, int) = match version {
-            Version::Fmi2 => ("Real", "Integer"),
-            Version::Fmi3 => ("Float64", "Int32"),
+            FmiVersion::Fmi2 => ("Real", "Integer"),
+            FmiVersion::Fmi3 => ("Float64", "Int32"),
         };
         let set_real = inst.fname(Op::Set(Real));
         let get_int = inst.fname(Op::Get(Integer));
@@ -627,7 +626,7 @@ fn a_warning_of_the_model_is_the_status_of_its_step() {
 
 #[test]
 fn fmi3_has_the_independent_variable_time_and_reads_start_values_when_instantiated() {
-    let (mut inst, log) = instance(Version::Fmi3);
+    let (mut inst, log) = instance(FmiVersion::Fmi3);
     let time = independent_variable(VARIABLES);
     assert_eq!(
         (time.name, time.vr, time.causality),
@@ -661,7 +660,7 @@ fn fmi3_has_the_independent_variable_time_and_reads_start_values_when_instantiat
         ]
     );
     // FMI 2.0 has no such variable.
-    let (mut inst2, log2) = instance(Version::Fmi2);
+    let (mut inst2, log2) = instance(FmiVersion::Fmi2);
     drive(&mut inst2, Phase::StepComplete);
     assert_eq!(inst2.get_real(&[time.vr], &mut [0.0]), Status::Error);
     assert_eq!(errors(&log2), ["fmi2GetReal: unknown value reference 11"]);
@@ -689,9 +688,9 @@ fn start_values_are_applied_and_reapplied_by_reset() {
 #[test]
 fn fmu_states_restore_everything_in_any_instance_of_either_version() {
     for (from, to) in [
-        (Version::Fmi2, Version::Fmi3),
-        (Version::Fmi3, Version::Fmi2),
-        (Version::Fmi3, Version::Fmi3),
+        (FmiVersion::Fmi2, FmiVersion::Fmi3),
+        (FmiVersion::Fmi3, FmiVersion::Fmi2),
+        (FmiVersion::Fmi3, FmiVersion::Fmi3),
     ] {
         let mut a = instance(from).0;
         drive(&mut a, Phase::InitializationMode);
