@@ -4,12 +4,12 @@
 //! (modelDescription/DeltaSigmaModulator.html), the loop filter restarts from rest on each
 //! overload, after which the modulator carries on normally.
 
-// No `mod common`: this test links the modulator's library code (the reference modulator),
-// and common's use of the motor crate would link both FMUs' fmi2* exports into one binary.
+mod common;
 
-use fmi_import::{Instance, Library, OK, WARNING};
+use common::*;
+use fmi_import::{Instance, OK, WARNING};
 use fmu_modulator::design::{impulse_l1_norm, Ntf};
-use fmu_modulator::md::{ntfdesign, vr, GUID};
+use fmu_modulator::md::{ntfdesign, vr};
 use fmu_modulator::modulator::Modulator;
 
 const V_FS: f64 = 320.0;
@@ -43,8 +43,8 @@ impl Reference {
 }
 
 fn overloaded(design: i32, order: i32) {
-    let lib = Library::load(&fmi_import::release_library("fmu_modulator")).unwrap();
-    let (inst, log) = lib.instantiate("overload", GUID, false);
+    let lib = Kind::Modulator.load();
+    let (inst, log) = lib.instantiate("overload", Kind::Modulator.guid(), false);
     let inst = inst.unwrap();
     assert_eq!(
         inst.set_integer(

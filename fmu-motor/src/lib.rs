@@ -1,8 +1,9 @@
-//! InductionMotor FMU: the physics in [`physics`], the FMI model in [`fmu`]; the C ABI comes
-//! from `fmi-export`.
+//! InductionMotor FMU: the physics in [`physics`], the FMI model in [`fmu`], its variable table
+//! in [`md`]; the C ABI comes from `fmi-export`, with the feature `fmi-exports`.
 
 pub mod fmu;
 pub mod md;
 pub mod physics;
 
+#[cfg(feature = "fmi-exports")]
 fmi_export::export_fmi!(crate::fmu::InductionMotor);

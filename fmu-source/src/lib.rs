@@ -1,8 +1,9 @@
-//! ThreePhaseSource FMU: the waveform math in [`waveform`], the FMI model in [`fmu`]; the C
-//! ABI comes from `fmi-export`.
+//! ThreePhaseSource FMU: the waveform math in [`waveform`], the FMI model in [`fmu`], its
+//! variable table in [`md`]; the C ABI comes from `fmi-export`, with the feature `fmi-exports`.
 
 pub mod fmu;
 pub mod md;
 pub mod waveform;
 
+#[cfg(feature = "fmi-exports")]
 fmi_export::export_fmi!(crate::fmu::ThreePhaseSource);
