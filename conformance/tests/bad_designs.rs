@@ -89,7 +89,7 @@ fn assert_refused(kind: Kind, lib: &Library, what: &str, name: &str, params: &[P
 
 #[test]
 fn malformed_ntf_custom_is_refused_with_the_reason() {
-    let kind = Kind::Modulator;
+    let kind = Kind::modulator();
     let lib = kind.load();
     let deep = "[".repeat(100_000);
     let long_numbers = format!("{{\"b\":[1{}],\"a\":[1]}}", ",0.5".repeat(100_000));
@@ -191,7 +191,7 @@ fn malformed_ntf_custom_is_refused_with_the_reason() {
 
 #[test]
 fn designs_that_cannot_be_solved_fail_clearly_and_in_time() {
-    let kind = Kind::Modulator;
+    let kind = Kind::modulator();
     let lib = kind.load();
     let fir = |order: i32, h_inf: f64| {
         vec![
@@ -291,7 +291,7 @@ fn designs_that_cannot_be_solved_fail_clearly_and_in_time() {
 
 #[test]
 fn the_largest_fir_orders_design_in_time() {
-    let lib = Kind::Modulator.load();
+    let lib = Kind::modulator().load();
     let fir = |order: i32, h_inf: f64| {
         vec![
             P::I(vr::NTF_DESIGN, ntfdesign::MOTOR_FIR),
@@ -333,7 +333,7 @@ enum Outcome {
 
 /// Each design gives its expected outcome, within the bound.
 fn check_hard_designs(lib: &Library, hard: Vec<(&str, Vec<P>, Outcome)>) {
-    let kind = Kind::Modulator;
+    let kind = Kind::modulator();
     for (what, params, expected) in hard {
         let (s, dt, inst, log) = exit_init(lib, kind.guid(), &params);
         assert!(dt < BOUND, "{what}: took {dt:?}");
@@ -400,7 +400,7 @@ fn check_hard_designs(lib: &Library, hard: Vec<(&str, Vec<P>, Outcome)>) {
 
 #[test]
 fn orders_and_enumerations_beyond_their_range_are_refused() {
-    let kind = Kind::Modulator;
+    let kind = Kind::modulator();
     let lib = kind.load();
     let fir = ntfdesign::MOTOR_FIR;
     let cases: Vec<(&str, Vec<P>)> = vec![
@@ -473,7 +473,7 @@ fn orders_and_enumerations_beyond_their_range_are_refused() {
         );
         assert_refused(kind, &lib, &what, name, &params);
     }
-    let kind = Kind::Motor;
+    let kind = Kind::motor();
     let lib = kind.load();
     use fmu_motor::md::vr as m;
     let cases: Vec<(&str, Vec<P>)> = vec![

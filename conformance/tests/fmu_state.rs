@@ -13,15 +13,15 @@ use fmi_import::{ERROR, OK};
 /// Parameters that make the internal state rich: the motor's nonlinear model with a load, the
 /// modulator's motor-aware FIR NTF with dither (its random generator is state too).
 fn configure(kind: Kind, inst: &dyn Slave, variant: u32) {
-    match kind {
-        Kind::Motor => {
+    match kind.name() {
+        MOTOR => {
             use fmu_motor::md::vr;
             if variant % 2 == 1 {
                 assert_eq!(inst.set_integer(&[vr::MODEL], &[2]), OK);
                 assert_eq!(inst.set_real(&[vr::SLIP], &[0.05]), OK);
             }
         }
-        Kind::Modulator => {
+        MODULATOR => {
             use fmu_modulator::md::{ntfdesign, vr};
             let design = if variant % 2 == 1 {
                 ntfdesign::MOTOR_FIR
@@ -37,6 +37,7 @@ fn configure(kind: Kind, inst: &dyn Slave, variant: u32) {
             );
             assert_eq!(inst.set_real(&[vr::DITHER], &[0.05]), OK);
         }
+        _ => {}
     }
 }
 
@@ -48,7 +49,7 @@ fn run(kind: Kind, inst: &dyn Slave, k0: u64, n: u64) -> Vec<u64> {
 
 /// Each FMU through each version.
 fn all() -> impl Iterator<Item = (Kind, FmiVersion, AnyLibrary)> {
-    KINDS
+    kinds()
         .into_iter()
         .flat_map(|k| VERSIONS.into_iter().map(move |v| (k, v, k.load_as(v))))
 }
@@ -334,16 +335,18 @@ fn a_forged_payload_with_a_valid_checksum_is_refused_or_restored_consistently() 
 
 /// Parameter changes an instance in initialization mode can receive after `calculate` ran
 /// (a read of an output calculates): one the FMU accepts, one it refuses.
-fn changes(kind: Kind) -> [(&'static str, u32, i32); 2] {
-    match kind {
-        Kind::Motor => {
+fn changes(kind: Kind) -> Vec<(&'static str, u32, i32)> {
+    match kind.name() {
+        MOTOR => {
             use fmu_motor::md::vr;
-            [("valid", vr::P, 2), ("invalid", vr::P, 3)]
+            vec![("valid", vr::P, 2), ("invalid", vr::P, 3)]
         }
-        Kind::Modulator => {
+        MODULATOR => {
             use fmu_modulator::md::vr;
-            [("valid", vr::ORDER, 2), ("invalid", vr::ORDER, 9)]
+            vec![("valid", vr::ORDER, 2), ("invalid", vr::ORDER, 9)]
         }
+        // An FMU without Integer parameters has no such change.
+        _ => vec![],
     }
 }
 

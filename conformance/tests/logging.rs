@@ -14,7 +14,7 @@ const PERCENT: &str = "%s%n%d%x%p%%";
 
 #[test]
 fn messages_with_percent_signs_reach_a_c_formatting_logger_verbatim() {
-    for kind in KINDS {
+    for kind in kinds() {
         let lib = kind.load();
         // Refused at fmi2Instantiate: the GUID is quoted in the error.
         let log = CLog::default();
@@ -48,7 +48,7 @@ fn messages_with_percent_signs_reach_a_c_formatting_logger_verbatim() {
                 "{kind:?}: {log:?}"
             );
         }
-        if kind == Kind::Modulator {
+        if kind == Kind::modulator() {
             // ntf_custom text in an error: the JSON parser's reason, formatted verbatim too.
             use fmu_modulator::md::{ntfdesign, vr};
             let custom =
@@ -71,7 +71,7 @@ fn messages_with_percent_signs_reach_a_c_formatting_logger_verbatim() {
 
 #[test]
 fn fmi3_messages_with_percent_signs_reach_the_log_message_callback_verbatim() {
-    for kind in KINDS {
+    for kind in kinds() {
         let any = kind.load_as(FmiVersion::Fmi3);
         let lib = any.fmi3().unwrap();
         let log = CLog::default();
@@ -102,7 +102,7 @@ fn fmi3_messages_with_percent_signs_reach_the_log_message_callback_verbatim() {
                 "{kind:?}: {log:?}"
             );
         }
-        if kind == Kind::Modulator {
+        if kind == Kind::modulator() {
             use fmu_modulator::md::{ntfdesign, vr};
             let custom =
                 std::ffi::CString::new(format!("{{\"b\":[1,0],\"a\":[1,-2]}}{PERCENT}")).unwrap();
@@ -135,7 +135,7 @@ fn count(log: &Log, category: &str) -> usize {
 
 #[test]
 fn set_debug_logging_categories_are_honoured() {
-    for (kind, v) in KINDS.into_iter().flat_map(|k| VERSIONS.map(|v| (k, v))) {
+    for (kind, v) in kinds().into_iter().flat_map(|k| VERSIONS.map(|v| (k, v))) {
         let lib = kind.load_as(v);
         // loggingOn = false: only errors and warnings.
         let (inst, log) = lib.instantiate("cats", kind.guid(), false);
@@ -272,8 +272,8 @@ fn warnings_are_logged_as_warnings() {
 
 fn warnings_are_logged_as_warnings_in(v: FmiVersion) {
     use fmu_modulator::md::vr;
-    let lib = Kind::Modulator.load_as(v);
-    let (inst, log) = lib.instantiate("warn", Kind::Modulator.guid(), false);
+    let lib = Kind::modulator().load_as(v);
+    let (inst, log) = lib.instantiate("warn", Kind::modulator().guid(), false);
     let inst = inst.unwrap();
     inst.initialize();
     inst.set_real(&[vr::V_REF], &[2.0 * 320.0]);

@@ -32,7 +32,7 @@ fn use_once(kind: Kind, lib: &Library) {
     assert_eq!(inst.set_state(&s2), OK);
     assert_eq!(inst.free_state(s), OK);
     assert_eq!(inst.free_state(s2), OK);
-    if kind == Kind::Modulator {
+    if kind == Kind::modulator() {
         assert!(!inst.get_string(&[fmu_modulator::md::vr::NTF]).unwrap()[0].is_empty());
     }
     assert_eq!(inst.terminate(), OK);
@@ -50,7 +50,7 @@ fn cycles() -> usize {
 #[test]
 fn load_instantiate_free_unload_100_times() {
     let _serial = SERIAL.lock().unwrap_or_else(|e| e.into_inner());
-    for kind in KINDS {
+    for kind in kinds() {
         let path = fmi_import::release_library(kind.crate_name());
         let n = cycles();
         let mut rss = Vec::new();
@@ -81,7 +81,7 @@ fn load_instantiate_free_unload_100_times() {
 #[test]
 fn thousands_of_instances_do_not_accumulate_memory() {
     let _serial = SERIAL.lock().unwrap_or_else(|e| e.into_inner());
-    for kind in KINDS {
+    for kind in kinds() {
         let lib = kind.load();
         let n = if under_valgrind() { 20 } else { 4000 };
         let mut rss = Vec::new();

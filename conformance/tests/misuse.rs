@@ -15,7 +15,7 @@ use std::ptr::{null, null_mut};
 
 #[test]
 fn types_platform_and_version() {
-    for kind in KINDS {
+    for kind in kinds() {
         let lib = kind.load();
         // SAFETY: functions without arguments returning static strings.
         unsafe {
@@ -46,7 +46,7 @@ type BadInstantiate3<'a> = (
 
 #[test]
 fn bad_instantiate_arguments_give_null_and_a_log() {
-    for kind in KINDS {
+    for kind in kinds() {
         let lib = kind.load();
         let guid = kind.guid();
         let cases: [BadInstantiate2; 7] = [
@@ -114,7 +114,7 @@ fn bad_instantiate_arguments_give_null_and_a_log() {
 
 #[test]
 fn bad_fmi3_instantiate_arguments_give_null_and_a_log() {
-    for kind in KINDS {
+    for kind in kinds() {
         let lib = kind.load_as(FmiVersion::Fmi3);
         let lib = lib.fmi3().unwrap();
         let guid = kind.guid();
@@ -234,7 +234,7 @@ fn bad_fmi3_instantiate_arguments_give_null_and_a_log() {
 #[test]
 fn a_null_logger_is_accepted_and_errors_are_then_silent() {
     // fmi2CallbackFunctions with logger = NULL: the FMU runs, and cannot report anything.
-    for kind in KINDS {
+    for kind in kinds() {
         let lib = kind.load();
         let cb = CallbackFunctions {
             logger: None,
@@ -281,7 +281,7 @@ fn a_null_logger_is_accepted_and_errors_are_then_silent() {
 
 #[test]
 fn every_function_with_a_null_instance_gives_error() {
-    for kind in KINDS {
+    for kind in kinds() {
         let lib = kind.load();
         let f = &lib.f;
         let c: *mut c_void = null_mut();
@@ -340,7 +340,7 @@ fn every_function_with_a_null_instance_gives_error() {
 
 #[test]
 fn every_fmi3_function_with_a_null_instance_gives_error() {
-    for kind in KINDS {
+    for kind in kinds() {
         let lib = kind.load_as(FmiVersion::Fmi3);
         let f = &lib.fmi3().unwrap().f;
         let c: *mut c_void = null_mut();
@@ -508,7 +508,7 @@ fn check_every_function_in_every_state<F: Copy + std::fmt::Debug>(
     table: &mut Vec<String>,
 ) {
     let v = api.version;
-    for kind in KINDS {
+    for kind in kinds() {
         let lib = kind.load_as(v);
         let mut reference: HashMap<State, Vec<u64>> = HashMap::new();
         for s in STATES {
@@ -593,7 +593,7 @@ fn leads_to(enter: bool, terminate: bool, reset: bool, elsewhere: bool, s: State
 /// fmi2FreeInstance / fmi3FreeInstance in every state (the importer frees on drop).
 #[test]
 fn free_instance_in_every_state() {
-    for kind in KINDS {
+    for kind in kinds() {
         for v in VERSIONS {
             let lib = kind.load_as(v);
             for s in STATES {
@@ -722,13 +722,14 @@ fn state_after(f: Func, s: State) -> Option<State> {
 fn call(kind: Kind, lib: &Library, inst: &dyn Slave, f: Func, s: State) -> i32 {
     let lib = &lib.f;
     let c = inst.raw();
-    let int_vr = kind
+    // Not every FMU has variables of every type: those without read an empty list.
+    let int_vrs: Vec<u32> = kind
         .variables()
         .iter()
-        .find(|v| v.ty == VarType::Integer)
-        .unwrap()
-        .vr;
-    // Booleans and strings exist only in the modulator; the motor reads an empty list.
+        .filter(|v| v.ty == VarType::Integer)
+        .take(1)
+        .map(|v| v.vr)
+        .collect();
     let bool_vrs: Vec<u32> = kind
         .variables()
         .iter()
@@ -762,7 +763,9 @@ fn call(kind: Kind, lib: &Library, inst: &dyn Slave, f: Func, s: State) -> i32 {
             Func::Terminate => inst.terminate(),
             Func::Reset => inst.reset(),
             Func::GetReal => (lib.get_real)(c, outputs.as_ptr(), outputs.len(), r.as_mut_ptr()),
-            Func::GetInteger => (lib.get_integer)(c, &int_vr, 1, iv.as_mut_ptr()),
+            Func::GetInteger => {
+                (lib.get_integer)(c, int_vrs.as_ptr(), int_vrs.len(), iv.as_mut_ptr())
+            }
             Func::GetBoolean => {
                 (lib.get_boolean)(c, bool_vrs.as_ptr(), bool_vrs.len(), iv.as_mut_ptr())
             }
@@ -770,7 +773,7 @@ fn call(kind: Kind, lib: &Library, inst: &dyn Slave, f: Func, s: State) -> i32 {
                 (lib.get_string)(c, string_vrs.as_ptr(), string_vrs.len(), pv.as_mut_ptr())
             }
             // The inputs' values of the step the instance is at: what the continuation sets.
-            Func::SetReal => inst.set_real(inputs, &kind.inputs_at(k, 1.0)),
+            Func::SetReal => inst.set_real(&inputs, &kind.inputs_at(k, 1.0)),
             Func::SetInteger => (lib.set_integer)(c, null(), 0, null()),
             Func::SetBoolean => (lib.set_boolean)(c, null(), 0, null()),
             Func::SetString => (lib.set_string)(c, null(), 0, null()),
@@ -821,13 +824,13 @@ fn call(kind: Kind, lib: &Library, inst: &dyn Slave, f: Func, s: State) -> i32 {
                 }
             }
             Func::GetDirectionalDerivative => {
-                let (u, kn) = (outputs[0], inputs[0]);
+                let (u, kn) = (outputs[0], kind.some_real());
                 let dv = 1.0;
                 (lib.get_directional_derivative)(c, &u, 1, &kn, 1, &dv, r.as_mut_ptr())
             }
             Func::SetRealInputDerivatives => {
-                let (order, d) = (1 as c_int, 0.0);
-                (lib.set_real_input_derivatives)(c, inputs.as_ptr(), 1, &order, &d)
+                let (order, d, u) = (1 as c_int, 0.0, kind.some_real());
+                (lib.set_real_input_derivatives)(c, &u, 1, &order, &d)
             }
             Func::GetRealOutputDerivatives => {
                 let order = 1 as c_int;
@@ -1030,7 +1033,7 @@ fn call3(kind: Kind, lib: &fmi_import::fmi3::Library, inst: &dyn Slave, f: Func3
     let (mut n, mut b1, mut b2, mut b3, mut b4, mut b5, mut t) =
         (0usize, 0u8, 0u8, 0u8, 0u8, 0u8, 0.0f64);
     let (mut u64a, mut u64b, mut q) = ([0u64; 4], [0u64; 4], [0 as c_int; 4]);
-    let vr0 = [inputs[0]];
+    let vr0 = [kind.some_real()];
     let k = if s == State::StepComplete {
         STEPS_BEFORE
     } else {
@@ -1082,7 +1085,7 @@ fn call3(kind: Kind, lib: &fmi_import::fmi3::Library, inst: &dyn Slave, f: Func3
             ),
             GetClock => (lib.get_clock)(c, vr0.as_ptr(), 1, bv.as_mut_ptr()),
             // The inputs' values of the step the instance is at: what the continuation sets.
-            SetFloat64 => inst.set_real(inputs, &kind.inputs_at(k, 1.0)),
+            SetFloat64 => inst.set_real(&inputs, &kind.inputs_at(k, 1.0)),
             SetInt32 => (lib.set_int32)(c, null(), 0, null(), 0),
             SetBoolean => (lib.set_boolean)(c, null(), 0, null(), 0),
             SetString => (lib.set_string)(c, null(), 0, null(), 0),
@@ -1152,7 +1155,7 @@ fn call3(kind: Kind, lib: &fmi_import::fmi3::Library, inst: &dyn Slave, f: Func3
                 }
             }
             GetDirectionalDerivative | GetAdjointDerivative => {
-                let (u, kn, seed) = ([kind.real_outputs()[0]], [inputs[0]], [1.0]);
+                let (u, kn, seed) = ([kind.real_outputs()[0]], [kind.some_real()], [1.0]);
                 let g = if f == GetDirectionalDerivative {
                     lib.get_directional_derivative
                 } else {
@@ -1237,7 +1240,7 @@ fn fresh_continuation(kind: Kind, lib: &AnyLibrary, s: State) -> Vec<u64> {
 
 /// Each FMU through each version.
 fn all() -> impl Iterator<Item = (Kind, FmiVersion, AnyLibrary)> {
-    KINDS
+    kinds()
         .into_iter()
         .flat_map(|k| VERSIONS.into_iter().map(move |v| (k, v, k.load_as(v))))
 }
@@ -1251,12 +1254,8 @@ fn invalid_value_references_are_refused_naming_them() {
             let inst = inst.unwrap();
             let inst = &*inst;
             drive(kind, inst, s);
-            let real_in = kind.inputs()[0];
-            let int_vr = kind
-                .variables()
-                .iter()
-                .find(|v| v.ty == VarType::Integer)
-                .unwrap();
+            let real_in = kind.some_real();
+            let int_var = kind.variables().iter().find(|v| v.ty == VarType::Integer);
             let real_name = kind
                 .variables()
                 .iter()
@@ -1267,8 +1266,14 @@ fn invalid_value_references_are_refused_naming_them() {
             let past = kind.variables_in(v).len() as u32;
             for bad in [9999u32, u32::MAX, past] {
                 assert_eq!(inst.get_real(&[bad]), Err(ERROR));
+                // After a variable that can be set here (an FMU without inputs has none in
+                // StepComplete: the bad one alone).
+                let (vrs, values) = match kind.inputs().first() {
+                    Some(&i) => (vec![i, bad], vec![1.0, 2.0]),
+                    None => (vec![bad], vec![2.0]),
+                };
                 assert_eq!(
-                    inst.set_real(&[real_in, bad], &[1.0, 2.0]),
+                    inst.set_real(&vrs, &values),
                     ERROR,
                     "a bad vr anywhere refuses the whole call"
                 );
@@ -1296,7 +1301,6 @@ fn invalid_value_references_are_refused_naming_them() {
             // Right vr, wrong type.
             assert_eq!(inst.get_integer(&[real_in]), Err(ERROR));
             assert_eq!(inst.set_boolean(&[real_in], &[true]), ERROR);
-            assert_eq!(inst.set_string(&[int_vr.vr], &["4"]), ERROR);
             let (real, int) = (v.name("Real"), v.name("Integer"));
             assert!(
                 logged(
@@ -1310,23 +1314,26 @@ fn invalid_value_references_are_refused_naming_them() {
                 "{:?}",
                 messages(&log)
             );
-            assert!(logged(
-                &log,
-                ERROR,
-                &format!(
-                    "fmi3SetString: value reference {} is {} of type {int}, not String",
-                    int_vr.vr, int_vr.name
-                )
-                .replacen(
-                    "fmi3",
-                    if v == FmiVersion::Fmi2 {
-                        "fmi2"
-                    } else {
-                        "fmi3"
-                    },
-                    1
-                )
-            ));
+            if let Some(int_vr) = int_var {
+                assert_eq!(inst.set_string(&[int_vr.vr], &["4"]), ERROR);
+                assert!(logged(
+                    &log,
+                    ERROR,
+                    &format!(
+                        "fmi3SetString: value reference {} is {} of type {int}, not String",
+                        int_vr.vr, int_vr.name
+                    )
+                    .replacen(
+                        "fmi3",
+                        if v == FmiVersion::Fmi2 {
+                            "fmi2"
+                        } else {
+                            "fmi3"
+                        },
+                        1
+                    )
+                ));
+            }
             if v == FmiVersion::Fmi3 {
                 // `time` is a Float64 that cannot be set.
                 let time = kind.time();
@@ -1405,15 +1412,17 @@ fn non_finite_inputs_and_parameters_are_refused() {
         let (inst, log) = lib.instantiate("nan", kind.guid(), false);
         let inst = inst.unwrap();
         drive(kind, &*inst, State::StepComplete);
-        for &i in kind.inputs() {
+        for i in kind.inputs() {
             assert_eq!(inst.set_real(&[i], &[f64::NAN]), ERROR);
             assert_eq!(
                 inst.set_real(&[kind.inputs()[0], i], &[1.0, f64::INFINITY]),
                 ERROR
             );
         }
-        assert!(logged(&log, ERROR, "must be finite, got NaN"));
-        assert!(logged(&log, ERROR, "must be finite, got inf"));
+        if !kind.inputs().is_empty() {
+            assert!(logged(&log, ERROR, "must be finite, got NaN"));
+            assert!(logged(&log, ERROR, "must be finite, got inf"));
+        }
         assert_eq!(continuation(kind, &*inst, State::StepComplete), expected);
         // fmi2SetupExperiment, fmi3EnterInitializationMode: the experiment's times.
         let (inst, log) = lib.instantiate("setup", kind.guid(), false);
@@ -1656,7 +1665,7 @@ fn fixed_parameters_cannot_be_set_after_initialization() {
 
 #[test]
 fn null_arrays_with_n_above_zero_are_refused() {
-    for kind in KINDS {
+    for kind in kinds() {
         let lib = kind.load();
         let expected = fresh_continuation(
             kind,
@@ -1668,7 +1677,7 @@ fn null_arrays_with_n_above_zero_are_refused() {
         drive(kind, &inst, State::StepComplete);
         let f = inst.f();
         let c = inst.c;
-        let vr = kind.inputs()[0];
+        let vr = kind.some_real();
         let (mut r, mut i, mut p) = (0.0f64, 0 as c_int, null::<c_char>());
         let name = c"logInfo";
         let null_cat = [null::<c_char>()];
@@ -1757,7 +1766,7 @@ fn null_arrays_with_n_above_zero_are_refused() {
 
 #[test]
 fn fmi3_null_arrays_and_wrong_value_counts_are_refused() {
-    for kind in KINDS {
+    for kind in kinds() {
         let any = kind.load_as(FmiVersion::Fmi3);
         let expected = fresh_continuation(kind, &any, State::StepComplete);
         let lib = any.fmi3().unwrap();
@@ -1766,7 +1775,7 @@ fn fmi3_null_arrays_and_wrong_value_counts_are_refused() {
         drive(kind, &inst, State::StepComplete);
         let f = inst.f();
         let c = inst.c;
-        let vr = kind.inputs()[0];
+        let vr = kind.some_real();
         let two = [vr, vr];
         let (mut r, mut i, b, mut p) = (0.0f64, 0i32, 0u8, null::<c_char>());
         let null_cat = [null::<c_char>()];

@@ -43,8 +43,8 @@ impl Reference {
 }
 
 fn overloaded(design: i32, order: i32) {
-    let lib = Kind::Modulator.load();
-    let (inst, log) = lib.instantiate("overload", Kind::Modulator.guid(), false);
+    let lib = Kind::modulator().load();
+    let (inst, log) = lib.instantiate("overload", Kind::modulator().guid(), false);
     let inst = inst.unwrap();
     assert_eq!(
         inst.set_integer(

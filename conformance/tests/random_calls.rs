@@ -109,11 +109,11 @@ fn real_value(rng: &mut Rng, kind: Kind, v: &Variable) -> f64 {
     if rng.chance(0.6) {
         return start;
     }
-    match (kind, v.name) {
-        (Kind::Modulator, "fs") => *rng.pick(&[1e5, 1e5, 5e4, 2e5, 0.0, -1.0]),
-        (Kind::Modulator, "eval_frequency") => *rng.pick(&[50.0, 1e3, 0.0, 1e6, -1.0]),
-        (Kind::Modulator, "h_inf") => *rng.pick(&[1.5, 1.5, 2.0, 1.2, 1.0, 0.0]),
-        (Kind::Modulator, "osr") => *rng.pick(&[1000.0, 64.0, 16.0, 0.0]),
+    match (kind.name(), v.name) {
+        (MODULATOR, "fs") => *rng.pick(&[1e5, 1e5, 5e4, 2e5, 0.0, -1.0]),
+        (MODULATOR, "eval_frequency") => *rng.pick(&[50.0, 1e3, 0.0, 1e6, -1.0]),
+        (MODULATOR, "h_inf") => *rng.pick(&[1.5, 1.5, 2.0, 1.2, 1.0, 0.0]),
+        (MODULATOR, "osr") => *rng.pick(&[1000.0, 64.0, 16.0, 0.0]),
         _ => *rng.pick(&[
             start,
             start,
@@ -134,16 +134,16 @@ fn integer_value(rng: &mut Rng, kind: Kind, v: &Variable) -> i32 {
     if let (true, Some(fmi_export::Start::Integer(x))) = (rng.chance(0.5), v.start) {
         return x;
     }
-    match (kind, v.name) {
-        (Kind::Motor, "model") => *rng.pick(&[1, 1, 2, 2, 0, 3]),
-        (Kind::Motor, "P") => *rng.pick(&[4, 2, 6, 3, 0]),
+    match (kind.name(), v.name) {
+        (MOTOR, "model") => *rng.pick(&[1, 1, 2, 2, 0, 3]),
+        (MOTOR, "P") => *rng.pick(&[4, 2, 6, 3, 0]),
         // The SDP of motor_fir costs milliseconds at order ≤ 8: keep it rarer and small.
-        (Kind::Modulator, "ntf_design") => *rng.pick(&[1, 1, 1, 3, 3, 2, 0, 4]),
-        (Kind::Modulator, "fir_order") => *rng.pick(&[8, 4, 2, 1, 0, 65]),
-        (Kind::Modulator, "order") => *rng.pick(&[4, 1, 2, 5, 8, 0, 9]),
-        (Kind::Modulator, "opt") => *rng.pick(&[3, 0, 1, 2, 4]),
-        (Kind::Modulator, "quantizer_levels") => *rng.pick(&[2, 2, 3, 5, 17, 1, 0]),
-        (Kind::Modulator, "seed") => rng.below(1000) as i32,
+        (MODULATOR, "ntf_design") => *rng.pick(&[1, 1, 1, 3, 3, 2, 0, 4]),
+        (MODULATOR, "fir_order") => *rng.pick(&[8, 4, 2, 1, 0, 65]),
+        (MODULATOR, "order") => *rng.pick(&[4, 1, 2, 5, 8, 0, 9]),
+        (MODULATOR, "opt") => *rng.pick(&[3, 0, 1, 2, 4]),
+        (MODULATOR, "quantizer_levels") => *rng.pick(&[2, 2, 3, 5, 17, 1, 0]),
+        (MODULATOR, "seed") => rng.below(1000) as i32,
         _ => rng.below(10) as i32 - 2,
     }
 }
@@ -170,8 +170,9 @@ fn pick_vr(rng: &mut Rng, kind: Kind, ty: VarType, only_inputs: bool) -> u32 {
     if r < 0.08 {
         return rng.pick(vars).vr;
     }
-    if only_inputs && ty == VarType::Real && rng.chance(0.7) {
-        return *rng.pick(kind.inputs());
+    let inputs = kind.inputs();
+    if only_inputs && ty == VarType::Real && !inputs.is_empty() && rng.chance(0.7) {
+        return *rng.pick(&inputs);
     }
     let of_type: Vec<&Variable> = vars.iter().filter(|v| v.ty == ty).collect();
     if of_type.is_empty() {
@@ -666,7 +667,7 @@ impl<'a> Fuzzer<'a> {
         if m.state != State::StepComplete || !(h > 0.0 && h.is_finite()) || !t_ok {
             return (name, s, vec![ERROR], None);
         }
-        if s == ERROR && kind == Kind::Motor {
+        if s == ERROR && kind == Kind::motor() {
             // A model failure (the motor state became non-finite, e.g. for extreme parameters
             // and inputs): it must say so and go to the Error state.
             let log = &self.slots[i].inst.as_ref().unwrap().1;
@@ -683,7 +684,7 @@ impl<'a> Fuzzer<'a> {
                 );
             }
         }
-        if s == WARNING && kind == Kind::Modulator {
+        if s == WARNING && kind == Kind::modulator() {
             // The step in which the modulator overloads warns (logged only if warnings are on).
             let vr_overload = fmu_modulator::md::vr::OVERLOAD;
             if self.inst(i).get_boolean(&[vr_overload]) == Ok(vec![true]) {
@@ -1063,14 +1064,14 @@ fn random_call_sequences_agree_with_the_state_machine() {
         .ok()
         .and_then(|s| s.parse().ok())
         .unwrap_or(0x5eed_f00d_u64);
-    let libs: Vec<(Kind, Library)> = KINDS.iter().map(|&k| (k, k.load())).collect();
+    let libs: Vec<(Kind, Library)> = kinds().into_iter().map(|k| (k, k.load())).collect();
     let mut fz = Fuzzer {
         rng: Rng::new(seed),
         slots: Vec::new(),
         saved: Vec::new(),
         buffers: Vec::new(),
         history: VecDeque::new(),
-        slot_history: vec![VecDeque::new(); 4],
+        slot_history: vec![VecDeque::new(); 2 * libs.len()],
         failing_slot: 0,
         calls: 0,
         counts: Default::default(),

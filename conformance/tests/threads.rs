@@ -5,6 +5,7 @@
 mod common;
 
 use common::*;
+use fmi_export::{Causality, Start};
 use fmi_import::{Library, OK};
 use std::sync::Barrier;
 
@@ -16,8 +17,8 @@ const STEPS: u64 = 3000;
 fn life(kind: Kind, lib: &Library, i: usize, barrier: Option<&Barrier>) -> Vec<u64> {
     let (inst, _) = lib.instantiate(&format!("thread{i}"), kind.guid(), false);
     let inst = inst.unwrap();
-    match kind {
-        Kind::Motor => {
+    match kind.name() {
+        MOTOR => {
             use fmu_motor::md::vr;
             if i % 2 == 1 {
                 assert_eq!(inst.set_integer(&[vr::MODEL], &[2]), OK);
@@ -30,7 +31,7 @@ fn life(kind: Kind, lib: &Library, i: usize, barrier: Option<&Barrier>) -> Vec<u
                 OK
             );
         }
-        Kind::Modulator => {
+        MODULATOR => {
             use fmu_modulator::md::{ntfdesign, vr};
             // Every thread designs a motor-aware FIR NTF (an SDP) at the same time.
             assert_eq!(
@@ -48,6 +49,18 @@ fn life(kind: Kind, lib: &Library, i: usize, barrier: Option<&Barrier>) -> Vec<u
                 OK
             );
         }
+        // Any other FMU: its first positive Real parameter, scaled per instance.
+        _ => {
+            let (vr, x) = kind
+                .variables()
+                .iter()
+                .find_map(|v| match (v.causality, v.start) {
+                    (Causality::Parameter, Some(Start::Real(x))) if x > 0.0 => Some((v.vr, x)),
+                    _ => None,
+                })
+                .expect("a positive Real parameter");
+            assert_eq!(inst.set_real(&[vr], &[x * (1.0 + 0.1 * i as f64)]), OK);
+        }
     }
     if let Some(b) = barrier {
         b.wait();
@@ -56,7 +69,7 @@ fn life(kind: Kind, lib: &Library, i: usize, barrier: Option<&Barrier>) -> Vec<u
     out.push(inst.setup(0.0) as u64);
     out.push(inst.enter_init() as u64);
     out.push(inst.exit_init() as u64);
-    if kind == Kind::Modulator {
+    if kind == Kind::modulator() {
         out.extend(
             inst.get_real(&kind.real_outputs())
                 .unwrap()
@@ -70,7 +83,7 @@ fn life(kind: Kind, lib: &Library, i: usize, barrier: Option<&Barrier>) -> Vec<u
 
 #[test]
 fn instances_in_threads_are_bit_identical_to_sequential_runs() {
-    for kind in KINDS {
+    for kind in kinds() {
         let lib = kind.load();
         let sequential: Vec<Vec<u64>> = (0..N).map(|i| life(kind, &lib, i, None)).collect();
         for (i, run) in sequential.iter().enumerate() {

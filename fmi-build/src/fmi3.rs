@@ -462,11 +462,7 @@ mod tests {
     use super::*;
 
     fn source(name: &str) -> String {
-        std::fs::read_to_string(format!(
-            "{}/../modelDescription/{name}.xml",
-            env!("CARGO_MANIFEST_DIR")
-        ))
-        .unwrap()
+        crate::source_xml(name)
     }
 
     #[test]
@@ -486,7 +482,8 @@ mod tests {
 
     #[test]
     fn every_model_description_converts_with_the_same_variables() {
-        for name in ["InductionMotor", "DeltaSigmaModulator", "ThreePhaseSource"] {
+        for name in crate::fmus().into_iter().map(|f| f.model) {
+            let name = name.as_str();
             let xml = source(name);
             let md = crate::parse(&xml).unwrap();
             let out = model_description(&xml).unwrap();

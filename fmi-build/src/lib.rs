@@ -319,6 +319,97 @@ fn const_name(name: &str) -> String {
         .collect()
 }
 
+/// A variable as the layer's table holds it (the entry [`generate_rust`] writes). Its name and
+/// String start value are leaked, to be `'static` as in the generated table: for the build
+/// script and for tests that read a model description at run time.
+pub fn layer_variable(v: &Variable) -> fmi_export::Variable {
+    use fmi_export::{Causality, Start, Variability};
+    let leak = |x: &str| -> &'static str { Box::leak(x.to_string().into_boxed_str()) };
+    let start = v.start.as_deref().map(|x| match v.var_type {
+        VarType::Real => Start::Real(x.parse().expect("Real start")),
+        VarType::Integer => Start::Integer(x.parse().expect("Integer start")),
+        VarType::Boolean => Start::Boolean(x == "true" || x == "1"),
+        VarType::String => Start::String(leak(x)),
+    });
+    let causality = match v.causality.as_str() {
+        "parameter" => Causality::Parameter,
+        "calculatedParameter" => Causality::CalculatedParameter,
+        "input" => Causality::Input,
+        "output" => Causality::Output,
+        "local" => Causality::Local,
+        other => panic!("{}: causality {other} not supported", v.name),
+    };
+    let variability = match v.variability.as_str() {
+        "constant" => Variability::Constant,
+        "fixed" => Variability::Fixed,
+        "tunable" => Variability::Tunable,
+        "discrete" => Variability::Discrete,
+        "continuous" => Variability::Continuous,
+        other => panic!("{}: variability {other} not supported", v.name),
+    };
+    fmi_export::Variable {
+        name: leak(&v.name),
+        vr: v.value_reference,
+        ty: v.var_type,
+        causality,
+        variability,
+        start,
+    }
+}
+
+/// One FMU of the list `fmus.txt`: its model name (`modelDescription/<model>.xml`, the
+/// modelIdentifier) and the cargo package whose cdylib implements it.
+#[derive(Clone, Debug, PartialEq, Eq)]
+pub struct FmuEntry {
+    pub model: String,
+    pub package: String,
+}
+
+impl FmuEntry {
+    /// The package's crate name (`-` as `_`), as in its library `lib<crate>.so`.
+    pub fn crate_name(&self) -> String {
+        self.package.replace('-', "_")
+    }
+}
+
+/// The lines of an FMU list: `<ModelName> <cargo package>`; blank lines and lines starting
+/// with `#` are skipped.
+pub fn parse_fmu_list(text: &str) -> Result<Vec<FmuEntry>, String> {
+    text.lines()
+        .map(str::trim)
+        .filter(|l| !l.is_empty() && !l.starts_with('#'))
+        .map(|l| match l.split_whitespace().collect::<Vec<_>>()[..] {
+            [model, package] => Ok(FmuEntry {
+                model: model.to_string(),
+                package: package.to_string(),
+            }),
+            _ => Err(format!(
+                "fmus.txt: `{l}` is not `<ModelName> <cargo package>`"
+            )),
+        })
+        .collect()
+}
+
+/// The workspace root (the directory of `fmus.txt` and `modelDescription/`).
+pub fn workspace_root() -> std::path::PathBuf {
+    std::path::Path::new(env!("CARGO_MANIFEST_DIR")).join("..")
+}
+
+/// The workspace's FMUs, from `fmus.txt`; panics if it cannot be read or parsed.
+pub fn fmus() -> Vec<FmuEntry> {
+    let path = workspace_root().join("fmus.txt");
+    let text = std::fs::read_to_string(&path).unwrap_or_else(|e| panic!("{}: {e}", path.display()));
+    parse_fmu_list(&text).unwrap_or_else(|e| panic!("{e}"))
+}
+
+/// The source XML of a model, `modelDescription/<model>.xml`; panics if it cannot be read.
+pub fn source_xml(model: &str) -> String {
+    let path = workspace_root()
+        .join("modelDescription")
+        .join(format!("{model}.xml"));
+    std::fs::read_to_string(&path).unwrap_or_else(|e| panic!("{}: {e}", path.display()))
+}
+
 /// Rust source with the model's identity and variable table, for `include!` by the FMU crate.
 pub fn generate_rust(md: &ModelDescription, xml: &str) -> String {
     let mut s = String::new();
@@ -342,45 +433,15 @@ pub fn generate_rust(md: &ModelDescription, xml: &str) -> String {
     .unwrap();
     writeln!(s, "pub const VARIABLES: &[fmi_export::Variable] = &[").unwrap();
     for v in &md.variables {
-        let ty = format!("{:?}", v.var_type);
-        let start = match (&v.start, v.var_type) {
-            (None, _) => "None".to_string(),
-            (Some(x), VarType::Real) => format!(
-                "Some(fmi_export::Start::Real({:?}))",
-                x.parse::<f64>().expect("Real start")
-            ),
-            (Some(x), VarType::Integer) => {
-                format!(
-                    "Some(fmi_export::Start::Integer({}))",
-                    x.parse::<i32>().expect("Integer start")
-                )
-            }
-            (Some(x), VarType::Boolean) => format!(
-                "Some(fmi_export::Start::Boolean({}))",
-                x == "true" || x == "1"
-            ),
-            (Some(x), VarType::String) => format!("Some(fmi_export::Start::String({x:?}))"),
-        };
-        let causality = match v.causality.as_str() {
-            "parameter" => "Parameter",
-            "calculatedParameter" => "CalculatedParameter",
-            "input" => "Input",
-            "output" => "Output",
-            "local" => "Local",
-            other => panic!("{}: causality {other} not supported", v.name),
-        };
-        let variability = match v.variability.as_str() {
-            "constant" => "Constant",
-            "fixed" => "Fixed",
-            "tunable" => "Tunable",
-            "discrete" => "Discrete",
-            "continuous" => "Continuous",
-            other => panic!("{}: variability {other} not supported", v.name),
+        let lv = layer_variable(v);
+        let start = match lv.start {
+            None => "None".to_string(),
+            Some(x) => format!("Some(fmi_export::Start::{x:?})"),
         };
         writeln!(
             s,
-            "    fmi_export::Variable {{ name: {:?}, vr: {}, ty: fmi_export::VarType::{ty}, causality: fmi_export::Causality::{causality}, variability: fmi_export::Variability::{variability}, start: {start} }},",
-            v.name, v.value_reference
+            "    fmi_export::Variable {{ name: {:?}, vr: {}, ty: fmi_export::VarType::{:?}, causality: fmi_export::Causality::{:?}, variability: fmi_export::Variability::{:?}, start: {start} }},",
+            v.name, v.value_reference, lv.ty, lv.causality, lv.variability
         )
         .unwrap();
     }
@@ -431,20 +492,30 @@ mod tests {
     use super::*;
 
     fn source(name: &str) -> String {
-        std::fs::read_to_string(format!(
-            "{}/../modelDescription/{name}.xml",
-            env!("CARGO_MANIFEST_DIR")
-        ))
-        .unwrap()
+        source_xml(name)
     }
 
     #[test]
-    fn both_model_descriptions_parse_and_are_consistent() {
-        for name in ["InductionMotor", "DeltaSigmaModulator", "ThreePhaseSource"] {
-            let md = parse(&source(name)).unwrap();
-            assert_eq!(md.model_identifier, name);
+    fn every_model_description_parses_and_is_consistent() {
+        let fmus = fmus();
+        assert!(!fmus.is_empty());
+        for fmu in fmus {
+            let md = parse(&source(&fmu.model)).unwrap();
+            assert_eq!(md.model_identifier, fmu.model);
             assert!(!md.outputs.is_empty());
         }
+    }
+
+    #[test]
+    fn fmu_lists_parse() {
+        let l = parse_fmu_list("# a comment\n\nA fmu-a\n  B fmu-b-c  \n").unwrap();
+        assert_eq!(l.len(), 2);
+        assert_eq!(
+            (l[1].model.as_str(), l[1].crate_name()),
+            ("B", "fmu_b_c".into())
+        );
+        assert!(parse_fmu_list("A").is_err());
+        assert!(parse_fmu_list("A b c").is_err());
     }
 
     #[test]

@@ -28,9 +28,7 @@ fn main() {
     if args.len() != n {
         usage();
     }
-    let root = std::path::Path::new(env!("CARGO_MANIFEST_DIR"))
-        .join("..")
-        .join("modelDescription");
+    let root = fmi_build::workspace_root().join("modelDescription");
     let read = |ext: &str| {
         let p = root.join(format!("{}.{ext}", args[1]));
         std::fs::read_to_string(&p).unwrap_or_else(|e| {

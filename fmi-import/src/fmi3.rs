@@ -58,7 +58,7 @@ macro_rules! fmi3_functions {
                     let name = CString::new($sym).unwrap();
                     // SAFETY: dlsym on a live handle; the symbol has the FMI 3.0 signature.
                     let p = unsafe { libc::dlsym(handle, name.as_ptr()) };
-                    if p.is_null() { return Err(format!("symbol {} missing", $sym)); }
+                    if p.is_null() { return Err(format!("symbol {} missing (a library built without its feature fmi-exports? scripts/build-fmus builds it with)", $sym)); }
                     // SAFETY: function pointer of the declared FMI signature.
                     unsafe { std::mem::transmute::<*mut c_void, unsafe extern "C" fn($($arg),*) -> $ret>(p) }
                 },)* })

@@ -103,7 +103,7 @@ macro_rules! fmi_functions {
                     let name = CString::new($sym).unwrap();
                     // SAFETY: dlsym on a live handle; the symbol has the FMI 2.0 signature.
                     let p = unsafe { libc::dlsym(handle, name.as_ptr()) };
-                    if p.is_null() { return Err(format!("symbol {} missing", $sym)); }
+                    if p.is_null() { return Err(format!("symbol {} missing (a library built without its feature fmi-exports? scripts/build-fmus builds it with)", $sym)); }
                     // SAFETY: function pointer of the declared FMI signature.
                     unsafe { std::mem::transmute::<*mut c_void, unsafe extern "C" fn($($arg),*) -> $ret>(p) }
                 },)* })
@@ -453,7 +453,8 @@ mod slave;
 pub use slave::{AnyLibrary, FmiVersion, Slave, VERSIONS};
 
 /// `<workspace>/target/release/lib<crate>.so`, as built by `scripts/build-fmus` (one library
-/// per FMU, exporting both the FMI 2.0 and the FMI 3.0 functions).
+/// per FMU, exporting both the FMI 2.0 and the FMI 3.0 functions with the package's feature
+/// `fmi-exports`; a plain `cargo build` of the package writes a library without them there).
 pub fn release_library(crate_name: &str) -> PathBuf {
     let p = Path::new(env!("CARGO_MANIFEST_DIR"))
         .join("..")

@@ -1,7 +1,8 @@
-//! Shared by the conformance tests: the two FMUs described for a test (GUID, inputs, outputs, a
-//! parameter that makes initialization fail), driving an instance of either FMI version into
-//! each state of the co-simulation state machine, a deterministic legal continuation to compare
-//! instances by, a seeded PRNG, a C-formatting logger and stderr capture.
+//! Shared by the conformance tests: the FMUs of `fmus.txt`, each described for a test from its
+//! model description (GUID, variables, inputs, outputs, a parameter value that makes
+//! initialization fail), driving an instance of either FMI version into each state of the
+//! co-simulation state machine, a deterministic legal continuation to compare instances by, a
+//! seeded PRNG, a C-formatting logger and stderr capture.
 #![allow(dead_code)]
 
 use fmi_export::{Causality, VarType, Variable};
@@ -10,51 +11,110 @@ pub use fmi_import::{AnyLibrary, FmiVersion, Slave, VERSIONS};
 use fmi_import::{Library, Log, ERROR, OK};
 use std::ffi::{CStr, CString};
 use std::os::raw::{c_char, c_int, c_void};
-use std::sync::Mutex;
+use std::sync::{Mutex, OnceLock};
 
 pub use fmi_import::CallbackFunctions;
-use fmu_modulator::md::vr as dvr;
-use fmu_motor::md::vr as mvr;
 
-#[derive(Clone, Copy, Debug, PartialEq, Eq)]
-pub enum Kind {
-    Motor,
-    Modulator,
+/// The model names of the FMUs that some tests configure beyond what every FMU gets.
+pub const MOTOR: &str = "InductionMotor";
+pub const MODULATOR: &str = "DeltaSigmaModulator";
+
+/// One FMU of `fmus.txt`, read from its model description.
+#[derive(Debug)]
+pub struct Fmu {
+    model: String,
+    crate_name: String,
+    guid: String,
+    variables: Vec<Variable>,
 }
 
-pub const KINDS: [Kind; 2] = [Kind::Motor, Kind::Modulator];
+static FMUS: OnceLock<Vec<Fmu>> = OnceLock::new();
 
-const MOTOR_INPUTS: [u32; 4] = [mvr::V_A, mvr::V_B, mvr::V_C, mvr::LOAD_TORQUE];
-const MODULATOR_INPUTS: [u32; 1] = [dvr::V_REF];
+fn fmus() -> &'static [Fmu] {
+    FMUS.get_or_init(|| {
+        fmi_build::fmus()
+            .into_iter()
+            .map(|e| {
+                let xml = fmi_build::source_xml(&e.model);
+                let md = fmi_build::parse(&xml).unwrap_or_else(|err| panic!("{}: {err}", e.model));
+                Fmu {
+                    guid: fmi_build::guid(&xml),
+                    variables: md.variables.iter().map(fmi_build::layer_variable).collect(),
+                    crate_name: e.crate_name(),
+                    model: e.model,
+                }
+            })
+            .collect()
+    })
+}
+
+/// An FMU under test (cheap to copy; compared by model name).
+#[derive(Clone, Copy)]
+pub struct Kind(&'static Fmu);
+
+impl PartialEq for Kind {
+    fn eq(&self, other: &Kind) -> bool {
+        self.0.model == other.0.model
+    }
+}
+
+impl Eq for Kind {}
+
+impl std::fmt::Debug for Kind {
+    fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
+        f.write_str(&self.0.model)
+    }
+}
+
+/// Every FMU of `fmus.txt`, in its order.
+pub fn kinds() -> Vec<Kind> {
+    fmus().iter().map(Kind).collect()
+}
 
 impl Kind {
+    /// The FMU of `fmus.txt` with this model name.
+    pub fn named(model: &str) -> Kind {
+        kinds()
+            .into_iter()
+            .find(|k| k.name() == model)
+            .unwrap_or_else(|| panic!("{model} is not in fmus.txt"))
+    }
+    pub fn motor() -> Kind {
+        Kind::named(MOTOR)
+    }
+    pub fn modulator() -> Kind {
+        Kind::named(MODULATOR)
+    }
+    /// The model name (modelIdentifier).
+    pub fn name(self) -> &'static str {
+        &self.0.model
+    }
     pub fn crate_name(self) -> &'static str {
-        match self {
-            Kind::Motor => "fmu_motor",
-            Kind::Modulator => "fmu_modulator",
-        }
+        &self.0.crate_name
     }
     pub fn guid(self) -> &'static str {
-        match self {
-            Kind::Motor => fmu_motor::md::GUID,
-            Kind::Modulator => fmu_modulator::md::GUID,
-        }
+        &self.0.guid
     }
+    /// The next FMU of the list (another one).
     pub fn other(self) -> Kind {
-        match self {
-            Kind::Motor => Kind::Modulator,
-            Kind::Modulator => Kind::Motor,
-        }
+        let all = kinds();
+        let i = all.iter().position(|k| *k == self).unwrap();
+        all[(i + 1) % all.len()]
     }
-    /// The generated variable table (from the model description XML).
+    /// The variable table (from the model description XML, as the FMU's is generated).
     pub fn variables(self) -> &'static [Variable] {
-        match self {
-            Kind::Motor => fmu_motor::md::VARIABLES,
-            Kind::Modulator => fmu_modulator::md::VARIABLES,
-        }
+        &self.0.variables
     }
     pub fn variable(self, vr: u32, ty: VarType) -> Option<&'static Variable> {
         self.variables().iter().find(|v| v.vr == vr && v.ty == ty)
+    }
+    /// The value reference of the variable `name`.
+    pub fn vr(self, name: &str) -> u32 {
+        self.variables()
+            .iter()
+            .find(|v| v.name == name)
+            .unwrap_or_else(|| panic!("{self:?} has no variable {name}"))
+            .vr
     }
     pub fn load(self) -> Library {
         Library::load(&fmi_import::release_library(self.crate_name())).unwrap()
@@ -75,11 +135,26 @@ impl Kind {
     pub fn time(self) -> Variable {
         fmi_export::core::independent_variable(self.variables())
     }
-    pub fn inputs(self) -> &'static [u32] {
-        match self {
-            Kind::Motor => &MOTOR_INPUTS,
-            Kind::Modulator => &MODULATOR_INPUTS,
-        }
+    fn of(self, causality: Causality, ty: VarType) -> impl Iterator<Item = &'static Variable> {
+        self.variables()
+            .iter()
+            .filter(move |v| v.causality == causality && v.ty == ty)
+    }
+    /// The (Real) inputs, in the table's order.
+    pub fn inputs(self) -> Vec<u32> {
+        self.of(Causality::Input, VarType::Real)
+            .map(|v| v.vr)
+            .collect()
+    }
+    /// A Real variable: the first input, or the first Real variable of an FMU without inputs.
+    pub fn some_real(self) -> u32 {
+        self.inputs().first().copied().unwrap_or_else(|| {
+            self.variables()
+                .iter()
+                .find(|v| v.ty == VarType::Real)
+                .expect("a Real variable")
+                .vr
+        })
     }
     /// Every Real output and calculated parameter.
     pub fn real_outputs(self) -> Vec<u32> {
@@ -95,16 +170,22 @@ impl Kind {
             .map(|v| v.vr)
             .collect()
     }
+    /// Every Boolean output.
+    pub fn boolean_outputs(self) -> Vec<u32> {
+        self.of(Causality::Output, VarType::Boolean)
+            .map(|v| v.vr)
+            .collect()
+    }
     pub fn step_size(self) -> f64 {
         1e-5
     }
-    /// Deterministic inputs for step k (a 50 Hz balanced supply, a sine reference); `scale`
-    /// distinguishes instances.
+    /// Deterministic inputs for step k (the motor: a 50 Hz balanced supply and a load; any
+    /// other FMU: a 50 Hz sine reference on each input); `scale` distinguishes instances.
     pub fn inputs_at(self, k: u64, scale: f64) -> Vec<f64> {
         let t = k as f64 * self.step_size();
         let w = 2.0 * std::f64::consts::PI * 50.0;
-        match self {
-            Kind::Motor => {
+        match self.name() {
+            MOTOR => {
                 let tau = 2.0 * std::f64::consts::PI / 3.0;
                 let a = 320.0 * scale;
                 vec![
@@ -114,17 +195,21 @@ impl Kind {
                     0.5 * scale,
                 ]
             }
-            Kind::Modulator => vec![190.0 * scale * (w * t).sin()],
+            _ => vec![190.0 * scale * (w * t).sin(); self.inputs().len()],
         }
     }
-    /// Sets a parameter value that `fmi2ExitInitializationMode` refuses (cheaply: no NTF
-    /// design runs for the modulator).
+    /// Sets a parameter value that `fmi2ExitInitializationMode` refuses: the first Real
+    /// parameter with a positive start value, negated (a clock, a resistance, an amplitude;
+    /// cheaply: the modulator's is fs, refused before any NTF design runs).
     pub fn break_parameters(self, inst: &dyn Slave) {
-        let s = match self {
-            Kind::Motor => inst.set_real(&[mvr::LM], &[0.46]),
-            Kind::Modulator => inst.set_real(&[dvr::FS], &[0.0]),
-        };
-        assert_eq!(s, OK);
+        let (vr, x) = self
+            .of(Causality::Parameter, VarType::Real)
+            .find_map(|v| match v.start {
+                Some(fmi_export::Start::Real(x)) if x > 0.0 => Some((v.vr, x)),
+                _ => None,
+            })
+            .unwrap_or_else(|| panic!("{self:?} has no positive Real parameter"));
+        assert_eq!(inst.set_real(&[vr], &[-x]), OK);
     }
 }
 
@@ -169,7 +254,7 @@ pub fn drive(kind: Kind, inst: &dyn Slave, state: State) {
         State::StepComplete | State::Terminated => {
             inst.initialize();
             for k in 0..STEPS_BEFORE {
-                assert_eq!(inst.set_real(kind.inputs(), &kind.inputs_at(k, 1.0)), OK);
+                assert_eq!(inst.set_real(&kind.inputs(), &kind.inputs_at(k, 1.0)), OK);
                 assert_eq!(
                     inst.do_step(k as f64 * kind.step_size(), kind.step_size()),
                     OK
@@ -193,15 +278,15 @@ pub fn run_steps(kind: Kind, inst: &dyn Slave, k0: u64, n: u64, scale: f64, out:
     let outputs = kind.real_outputs();
     let h = kind.step_size();
     for k in k0..k0 + n {
-        out.push(inst.set_real(kind.inputs(), &kind.inputs_at(k, scale)) as u64);
+        out.push(inst.set_real(&kind.inputs(), &kind.inputs_at(k, scale)) as u64);
         out.push(inst.do_step(k as f64 * h, h) as u64);
         match inst.get_real(&outputs) {
             Ok(v) => out.extend(v.iter().map(|x| x.to_bits())),
             Err(s) => out.push(1000 + s as u64),
         }
     }
-    if kind == Kind::Modulator {
-        out.push(match inst.get_boolean(&[dvr::OVERLOAD]) {
+    for b in kind.boolean_outputs() {
+        out.push(match inst.get_boolean(&[b]) {
             Ok(b) => b[0] as u64,
             Err(s) => 1000 + s as u64,
         });
