@@ -19,7 +19,7 @@ use fmu_modulator::md as dsm;
 use fmu_motor::md as motor;
 use std::f64::consts::PI;
 use std::hint::black_box;
-use std::path::PathBuf;
+use std::path::{Path, PathBuf};
 use std::time::Instant;
 
 const FS: f64 = 100_000.0;
@@ -78,7 +78,7 @@ fn fmt_num(x: f64) -> String {
 // FMU set-up
 // ---------------------------------------------------------------------------------------------
 
-#[derive(Clone, Copy)]
+#[derive(Clone, Copy, PartialEq)]
 enum Design {
     Delsig,
     Fir { order: i32, slip: f64 },
@@ -277,42 +277,70 @@ fn design_samples(
     s
 }
 
-const SLIPS: [f64; 3] = [0.043, 0.2, 0.6];
-const ROWS: [Design; 4] = [
-    Design::Delsig,
-    Design::Fir {
-        order: 8,
-        slip: 0.043,
-    },
-    Design::Fir {
-        order: 8,
-        slip: 0.2,
-    },
-    Design::Fir {
-        order: 8,
-        slip: 0.6,
-    },
-];
-const PAPER_TABLE2: [[f64; 3]; 4] = [
-    [25.87, 30.73, 36.39],
-    [28.04, 31.97, 35.39],
-    [28.16, 32.67, 37.18],
-    [28.26, 33.01, 38.21],
-];
+/// The paper's Table II, read from `paper/tables.csv` (columns `table,design,slip,snr_db`):
+/// its slips (the columns, in the file's order) and its rows, each a design and its printed
+/// SNRs (dB). `design` is the modulator's `ntf_design` name, `motor_fir_<design slip>` for
+/// the FIR NTF of order 8.
+struct PaperTable2 {
+    slips: Vec<f64>,
+    rows: Vec<(Design, Vec<f64>)>,
+}
+
+fn paper_table2() -> PaperTable2 {
+    let path = Path::new(env!("CARGO_MANIFEST_DIR")).join("../paper/tables.csv");
+    let text = std::fs::read_to_string(&path).unwrap_or_else(|e| panic!("{}: {e}", path.display()));
+    let mut t = PaperTable2 {
+        slips: Vec::new(),
+        rows: Vec::new(),
+    };
+    for line in text.lines().filter(|l| !l.starts_with('#')).skip(1) {
+        let bad = || {
+            panic!(
+                "{}: {line:?} is not table,design,slip,snr_db",
+                path.display()
+            )
+        };
+        let [table, design, slip, snr] = line.split(',').collect::<Vec<_>>()[..] else {
+            bad()
+        };
+        if table != "II" {
+            continue;
+        }
+        let (slip, snr): (f64, f64) = match (slip.parse(), snr.parse()) {
+            (Ok(a), Ok(b)) => (a, b),
+            _ => bad(),
+        };
+        let design = match design.strip_prefix("motor_fir_").map(str::parse) {
+            None if design == "delsig" => Design::Delsig,
+            Some(Ok(slip)) => Design::Fir { order: 8, slip },
+            _ => bad(),
+        };
+        if !t.slips.contains(&slip) {
+            t.slips.push(slip);
+        }
+        match t.rows.iter_mut().find(|(d, _)| *d == design) {
+            Some((_, v)) => v.push(snr),
+            None => t.rows.push((design, vec![snr])),
+        }
+    }
+    t
+}
+
 const N_STEPS: usize = 120_000;
 const K_START: usize = 20_000;
 
-/// The 12 cells of Table II as scripts/study.py computes them: the ideal motor once
-/// per slip, then for each cell a modulator (designing its NTF at initialization) feeding a
-/// linearized motor, Gauss-Seidel at 10 µs over 1.2 s; one thread. Returns (seconds, SNR).
-fn table2(mod_lib: &Library, mot_lib: &Library) -> (f64, [[f64; 3]; 4]) {
+/// The 12 cells of Table II as the Python study computes them: the ideal motor once per
+/// slip, then for each cell a modulator (designing its NTF at initialization) feeding a
+/// linearized motor, Gauss-Seidel at 10 µs over 1.2 s; one thread. Returns (seconds, SNR by
+/// row and slip of `paper`).
+fn table2(mod_lib: &Library, mot_lib: &Library, paper: &PaperTable2) -> (f64, Vec<Vec<f64>>) {
     let t0 = Instant::now();
     let w = 2.0 * PI * 50.0;
     let v_ref: Vec<f64> = (0..N_STEPS)
         .map(|k| 190.0 * (w * (k as f64 * H)).sin())
         .collect();
-    let mut i_ref = vec![vec![0.0; N_STEPS]; 3];
-    for (j, &slip) in SLIPS.iter().enumerate() {
+    let mut i_ref = vec![vec![0.0; N_STEPS]; paper.slips.len()];
+    for (j, &slip) in paper.slips.iter().enumerate() {
         let m = motor_instance(mot_lib, motor::motormodel::LINEARIZED, slip);
         let p = Port { inst: &m };
         for k in 0..N_STEPS {
@@ -321,9 +349,9 @@ fn table2(mod_lib: &Library, mot_lib: &Library) -> (f64, [[f64; 3]; 4]) {
             i_ref[j][k] = p.get(motor::vr::I_A_AVG);
         }
     }
-    let mut snr = [[0.0; 3]; 4];
-    for (i, &design) in ROWS.iter().enumerate() {
-        for (j, &slip) in SLIPS.iter().enumerate() {
+    let mut snr = vec![vec![0.0; paper.slips.len()]; paper.rows.len()];
+    for (i, &(design, _)) in paper.rows.iter().enumerate() {
+        for (j, &slip) in paper.slips.iter().enumerate() {
             let d = modulator(mod_lib, design);
             let fed = motor_instance(mot_lib, motor::motormodel::LINEARIZED, slip);
             let (pd, pm) = (Port { inst: &d }, Port { inst: &fed });
@@ -533,6 +561,7 @@ fn main() {
     }
 
     eprintln!("Table II study via the Rust importer (12 cells + 3 ideal runs, 1 thread)");
+    let paper = paper_table2();
     let snr_dev = std::cell::Cell::new(f64::NAN);
     push(
         "table2_rust_s",
@@ -540,8 +569,8 @@ fn main() {
         &|| {
             (0..if quick { 1 } else { 3 })
                 .map(|_| {
-                    let (s, snr) = table2(&mod_lib, &mot_lib);
-                    for (row, paper) in snr.iter().zip(PAPER_TABLE2) {
+                    let (s, snr) = table2(&mod_lib, &mot_lib, &paper);
+                    for (row, (_, paper)) in snr.iter().zip(&paper.rows) {
                         for (x, p) in row.iter().zip(paper) {
                             snr_dev.set(snr_dev.get().max((x - p).abs()));
                         }

@@ -219,12 +219,12 @@ simple_call!(
 simple_call!(terminate, "fmi2Terminate", terminate);
 simple_call!(reset, "fmi2Reset", reset);
 
-/// Input arrays of a get or set, or the error that one of them is NULL.
+/// The arrays of a get or set (`$op`, for the message), or the error that one of them is NULL.
 macro_rules! arrays {
-    ($inst:ident, $ty:expr, $vr:expr, $v:expr) => {
+    ($inst:ident, $op:expr, $vr:expr, $v:expr) => {
         match ($vr, $v) {
             (Some(vr), Some(v)) => (vr, v),
-            _ => return $inst.error(&format!("{}: NULL array", $inst.fname(Op::Get($ty)))),
+            _ => return $inst.error(&format!("{}: NULL array", $inst.fname($op))),
         }
     };
 }
@@ -240,7 +240,7 @@ pub unsafe fn get_real<M: CoSimModel>(
     // SAFETY: FMI calling convention: arrays of n elements.
     unsafe {
         with::<M>(c, "fmi2GetReal", |inst| {
-            let (vr, v) = arrays!(inst, VarType::Real, slice(vr, n), slice_mut(v, n));
+            let (vr, v) = arrays!(inst, Op::Get(VarType::Real), slice(vr, n), slice_mut(v, n));
             inst.get_real(vr, v)
         })
     }
@@ -257,7 +257,12 @@ pub unsafe fn get_integer<M: CoSimModel>(
     // SAFETY: FMI calling convention: arrays of n elements.
     unsafe {
         with::<M>(c, "fmi2GetInteger", |inst| {
-            let (vr, v) = arrays!(inst, VarType::Integer, slice(vr, n), slice_mut(v, n));
+            let (vr, v) = arrays!(
+                inst,
+                Op::Get(VarType::Integer),
+                slice(vr, n),
+                slice_mut(v, n)
+            );
             inst.get_integer(vr, v)
         })
     }
@@ -274,7 +279,12 @@ pub unsafe fn get_boolean<M: CoSimModel>(
     // SAFETY: FMI calling convention: arrays of n elements.
     unsafe {
         with::<M>(c, "fmi2GetBoolean", |inst| {
-            let (vr, v) = arrays!(inst, VarType::Boolean, slice(vr, n), slice_mut(v, n));
+            let (vr, v) = arrays!(
+                inst,
+                Op::Get(VarType::Boolean),
+                slice(vr, n),
+                slice_mut(v, n)
+            );
             let mut b = vec![false; n];
             let s = inst.get_boolean(vr, &mut b);
             if s == Status::Ok {
@@ -296,7 +306,12 @@ pub unsafe fn get_string<M: CoSimModel>(
     // SAFETY: FMI calling convention: arrays of n elements.
     unsafe {
         with::<M>(c, "fmi2GetString", |inst| {
-            let (vr, v) = arrays!(inst, VarType::String, slice(vr, n), slice_mut(v, n));
+            let (vr, v) = arrays!(
+                inst,
+                Op::Get(VarType::String),
+                slice(vr, n),
+                slice_mut(v, n)
+            );
             let s = inst.get_string(vr);
             if s == Status::Ok {
                 v.iter_mut()
@@ -306,16 +321,6 @@ pub unsafe fn get_string<M: CoSimModel>(
             s
         })
     }
-}
-
-/// Input arrays of a set, or the error that one of them is NULL.
-macro_rules! set_arrays {
-    ($inst:ident, $ty:expr, $vr:expr, $v:expr) => {
-        match ($vr, $v) {
-            (Some(vr), Some(v)) => (vr, v),
-            _ => return $inst.error(&format!("{}: NULL array", $inst.fname(Op::Set($ty)))),
-        }
-    };
 }
 
 /// # Safety
@@ -329,7 +334,7 @@ pub unsafe fn set_real<M: CoSimModel>(
     // SAFETY: FMI calling convention: arrays of n elements.
     unsafe {
         with::<M>(c, "fmi2SetReal", |inst| {
-            let (vr, v) = set_arrays!(inst, VarType::Real, slice(vr, n), slice(v, n));
+            let (vr, v) = arrays!(inst, Op::Set(VarType::Real), slice(vr, n), slice(v, n));
             inst.set_real(vr, v)
         })
     }
@@ -346,7 +351,7 @@ pub unsafe fn set_integer<M: CoSimModel>(
     // SAFETY: FMI calling convention: arrays of n elements.
     unsafe {
         with::<M>(c, "fmi2SetInteger", |inst| {
-            let (vr, v) = set_arrays!(inst, VarType::Integer, slice(vr, n), slice(v, n));
+            let (vr, v) = arrays!(inst, Op::Set(VarType::Integer), slice(vr, n), slice(v, n));
             inst.set_integer(vr, v)
         })
     }
@@ -363,7 +368,7 @@ pub unsafe fn set_boolean<M: CoSimModel>(
     // SAFETY: FMI calling convention: arrays of n elements.
     unsafe {
         with::<M>(c, "fmi2SetBoolean", |inst| {
-            let (vr, v) = set_arrays!(inst, VarType::Boolean, slice(vr, n), slice(v, n));
+            let (vr, v) = arrays!(inst, Op::Set(VarType::Boolean), slice(vr, n), slice(v, n));
             let b: Vec<bool> = v.iter().map(|x| *x != 0).collect();
             inst.set_boolean(vr, &b)
         })

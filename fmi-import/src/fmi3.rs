@@ -212,12 +212,6 @@ impl Library {
         });
         (inst, log)
     }
-
-    /// The collecting log callback, for raw instantiation in tests (`env` must be a
-    /// `Mutex<Vec<LogEntry>>`).
-    pub fn log_callback() -> LogMessageFn {
-        collect_log
-    }
 }
 
 impl Drop for Library {
