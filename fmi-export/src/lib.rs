@@ -168,7 +168,9 @@ pub trait CoSimModel: Sized + 'static {
 }
 
 /// Exports the FMI 2.0 and the FMI 3.0 co-simulation C ABI for a model type, from one
-/// `cdylib`. Invoke once, in the crate that builds the FMU's shared library.
+/// `cdylib`. Invoke once, in the crate that builds the FMU's shared library, behind a cargo
+/// feature (the FMU crates' `fmi-exports`): an rlib carrying the `#[no_mangle]` functions
+/// would give any binary that links two FMU crates each symbol twice.
 #[macro_export]
 macro_rules! export_fmi {
     ($model:ty) => {
