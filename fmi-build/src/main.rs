@@ -3,7 +3,7 @@
 //! `.html` (paths relative to the workspace).
 //! `fmi-build describe [--fmi3] <ModelIdentifier>`: prints the modelDescription.xml it packages.
 
-use fmi_build::package::FmiVersion;
+use fmi_export::FmiVersion;
 
 fn usage() -> ! {
     eprintln!("usage: fmi-build package [--fmi3] <ModelIdentifier> <shared object> <out.fmu>");
@@ -28,9 +28,7 @@ fn main() {
     if args.len() != n {
         usage();
     }
-    let root = std::path::Path::new(env!("CARGO_MANIFEST_DIR"))
-        .join("..")
-        .join("modelDescription");
+    let root = fmi_build::workspace_root().join("modelDescription");
     let read = |ext: &str| {
         let p = root.join(format!("{}.{ext}", args[1]));
         std::fs::read_to_string(&p).unwrap_or_else(|e| {

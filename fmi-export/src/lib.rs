@@ -23,8 +23,9 @@ pub mod core;
 pub mod fmi2;
 pub mod fmi3;
 
+pub use crate::core::machine::{type_name, VERSIONS};
 pub use crate::core::state;
-pub use crate::core::{Instance, Logger, Phase, Status, Version};
+pub use crate::core::{FmiVersion, Instance, Logger, Phase, Status};
 pub use state::{StateReader, StateWriter};
 
 #[derive(Clone, Copy, Debug, PartialEq, Eq, Hash)]
@@ -35,6 +36,15 @@ pub enum VarType {
     Integer,
     Boolean,
     String,
+}
+
+impl VarType {
+    pub const ALL: [VarType; 4] = [
+        VarType::Real,
+        VarType::Integer,
+        VarType::Boolean,
+        VarType::String,
+    ];
 }
 
 #[derive(Clone, Copy, Debug, PartialEq, Eq, Hash)]
@@ -158,7 +168,9 @@ pub trait CoSimModel: Sized + 'static {
 }
 
 /// Exports the FMI 2.0 and the FMI 3.0 co-simulation C ABI for a model type, from one
-/// `cdylib`. Invoke once, in the crate that builds the FMU's shared library.
+/// `cdylib`. Invoke once, in the crate that builds the FMU's shared library, behind a cargo
+/// feature (the FMU crates' `fmi-exports`): an rlib carrying the `#[no_mangle]` functions
+/// would give any binary that links two FMU crates each symbol twice.
 #[macro_export]
 macro_rules! export_fmi {
     ($model:ty) => {
