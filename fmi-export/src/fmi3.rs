@@ -5,10 +5,12 @@
 //! as bytes (any non-zero byte is true) so that a master's stray value cannot be undefined
 //! behaviour here.
 //!
-//! The variable types the FMU has are Float64, Int32, Boolean and String; a get or set of any
-//! other type (Float32, Int8 … UInt64, Binary, Clock) is an error with a log, as are the
-//! functions of interfaces and capabilities it does not have (Model Exchange, Scheduled
-//! Execution, Event Mode, Configuration Mode, clocks, derivatives, dependencies).
+//! The variable types the FMU has are Float64, Int32, Boolean and String, and UInt64 for the
+//! structural parameter `samples_per_step` of FMUs with block ports (Float64 arrays of that
+//! size, set in Instantiated or Configuration Mode); a get or set of any other type (Float32,
+//! Int8 … Int64, Binary, Clock) is an error with a log, as are the functions of interfaces and
+//! capabilities it does not have (Model Exchange, Scheduled Execution, Event Mode, clocks,
+//! derivatives, dependencies).
 
 use crate::abi::{self, c_str, c_strs, slice, slice_mut};
 use crate::core::{Instance, Logger, Op, Sink, Status, Version};
@@ -118,12 +120,12 @@ pub unsafe fn instantiate_co_simulation<M: CoSimModel>(
         }
         // SAFETY: as above.
         match unsafe { c_str(token) } {
-            Some(g) if g == M::GUID => {}
+            Some(g) if g == M::INSTANTIATION_TOKEN => {}
             g => {
                 return fail(format!(
                     "instantiationToken {:?} does not match this FMU's {}",
                     g.unwrap_or("NULL"),
-                    M::GUID
+                    M::INSTANTIATION_TOKEN
                 ))
             }
         }
@@ -238,6 +240,16 @@ simple_call!(
     exit_initialization_mode
 );
 simple_call!(terminate, "fmi3Terminate", terminate);
+simple_call!(
+    enter_configuration_mode,
+    "fmi3EnterConfigurationMode",
+    enter_configuration_mode
+);
+simple_call!(
+    exit_configuration_mode,
+    "fmi3ExitConfigurationMode",
+    exit_configuration_mode
+);
 simple_call!(reset, "fmi3Reset", reset);
 
 /// The value references and values of a get or set of scalar variables: `nValues` must equal
@@ -262,6 +274,63 @@ fn arrays<'a, T, U, M: CoSimModel>(
     }
 }
 
+/// The value references and values of a get or set of Float64 variables, which include
+/// arrays: the core checks that `nValues` is the sum of their sizes.
+fn float_arrays<'a, T, U, M: CoSimModel>(
+    inst: &Instance<M>,
+    op: Op,
+    vr: Option<&'a [T]>,
+    v: Option<U>,
+) -> Result<(&'a [T], U), Status> {
+    match (vr, v) {
+        (Some(vr), Some(v)) => Ok((vr, v)),
+        _ => Err(inst.error(&format!("{}: NULL array", inst.fname(op)))),
+    }
+}
+
+/// # Safety
+/// FMI calling convention: arrays of the given lengths.
+pub unsafe fn get_uint64<M: CoSimModel>(
+    c: *mut c_void,
+    vr: *const u32,
+    nvr: usize,
+    v: *mut u64,
+    nv: usize,
+) -> c_int {
+    let op = Op::GetUInt64;
+    // SAFETY: FMI calling convention.
+    unsafe {
+        with::<M>(c, "fmi3GetUInt64", |inst| {
+            match arrays(inst, op, slice(vr, nvr), nvr, slice_mut(v, nv), nv) {
+                Ok((vr, v)) => inst.get_uint64(vr, v),
+                Err(s) => s,
+            }
+        })
+    }
+}
+
+/// # Safety
+/// FMI calling convention: arrays of the given lengths.
+pub unsafe fn set_uint64<M: CoSimModel>(
+    c: *mut c_void,
+    vr: *const u32,
+    nvr: usize,
+    v: *const u64,
+    nv: usize,
+) -> c_int {
+    let op = Op::SetUInt64;
+    // SAFETY: FMI calling convention.
+    unsafe {
+        with::<M>(c, "fmi3SetUInt64", |inst| {
+            inst.log_call(|| "fmi3SetUInt64".into());
+            match arrays(inst, op, slice(vr, nvr), nvr, slice(v, nv), nv) {
+                Ok((vr, v)) => inst.set_uint64(vr, v),
+                Err(s) => s,
+            }
+        })
+    }
+}
+
 /// # Safety
 /// FMI calling convention: arrays of the given lengths.
 pub unsafe fn get_float64<M: CoSimModel>(
@@ -275,7 +344,7 @@ pub unsafe fn get_float64<M: CoSimModel>(
     // SAFETY: FMI calling convention.
     unsafe {
         with::<M>(c, "fmi3GetFloat64", |inst| {
-            match arrays(inst, op, slice(vr, nvr), nvr, slice_mut(v, nv), nv) {
+            match float_arrays(inst, op, slice(vr, nvr), slice_mut(v, nv)) {
                 Ok((vr, v)) => inst.get_real(vr, v),
                 Err(s) => s,
             }
@@ -374,7 +443,7 @@ pub unsafe fn set_float64<M: CoSimModel>(
     // SAFETY: FMI calling convention.
     unsafe {
         with::<M>(c, "fmi3SetFloat64", |inst| {
-            match arrays(inst, op, slice(vr, nvr), nvr, slice(v, nv), nv) {
+            match float_arrays(inst, op, slice(vr, nvr), slice(v, nv)) {
                 Ok((vr, v)) => inst.set_real(vr, v),
                 Err(s) => s,
             }
@@ -809,7 +878,6 @@ macro_rules! export_fmi3 {
                 fmi3GetUInt16: "UInt16", *mut u16;
                 fmi3GetUInt32: "UInt32", *mut u32;
                 fmi3GetInt64: "Int64", *mut i64;
-                fmi3GetUInt64: "UInt64", *mut u64;
                 fmi3SetFloat32: "Float32", *const f32;
                 fmi3SetInt8: "Int8", *const i8;
                 fmi3SetUInt8: "UInt8", *const u8;
@@ -817,7 +885,26 @@ macro_rules! export_fmi3 {
                 fmi3SetUInt16: "UInt16", *const u16;
                 fmi3SetUInt32: "UInt32", *const u32;
                 fmi3SetInt64: "Int64", *const i64;
-                fmi3SetUInt64: "UInt64", *const u64;
+            }
+            #[no_mangle]
+            pub unsafe extern "C" fn fmi3GetUInt64(
+                c: Inst,
+                vr: Vr,
+                nvr: usize,
+                v: *mut u64,
+                nv: usize,
+            ) -> c_int {
+                f3::get_uint64::<M>(c, vr, nvr, v, nv)
+            }
+            #[no_mangle]
+            pub unsafe extern "C" fn fmi3SetUInt64(
+                c: Inst,
+                vr: Vr,
+                nvr: usize,
+                v: *const u64,
+                nv: usize,
+            ) -> c_int {
+                f3::set_uint64::<M>(c, vr, nvr, v, nv)
             }
             #[no_mangle]
             pub unsafe extern "C" fn fmi3GetBinary(
@@ -971,11 +1058,11 @@ macro_rules! export_fmi3 {
             // Configuration Mode
             #[no_mangle]
             pub unsafe extern "C" fn fmi3EnterConfigurationMode(c: Inst) -> c_int {
-                f3::unsupported::<M>(c, "fmi3EnterConfigurationMode", f3::NO_STRUCTURAL)
+                f3::enter_configuration_mode::<M>(c)
             }
             #[no_mangle]
             pub unsafe extern "C" fn fmi3ExitConfigurationMode(c: Inst) -> c_int {
-                f3::unsupported::<M>(c, "fmi3ExitConfigurationMode", f3::NO_STRUCTURAL)
+                f3::exit_configuration_mode::<M>(c)
             }
 
             // Clocks

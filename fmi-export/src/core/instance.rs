@@ -7,7 +7,7 @@
 use super::logger::Logger;
 use super::machine::{self, Op, Phase, Version};
 use super::state::{self, StateWriter};
-use crate::{Causality, CoSimModel, Context, Start, VarType, Variability, Variable};
+use crate::{Blocks, Causality, CoSimModel, Context, Start, VarType, Variability, Variable};
 use std::ffi::CString;
 
 /// The status of a call; FMI 2.0 and FMI 3.0 use the same codes for these five.
@@ -27,6 +27,10 @@ const TIME_TOLERANCE: f64 = 1e-9;
 
 /// `index` entry of the independent variable (FMI 3.0 only).
 const TIME_INDEX: u16 = u16::MAX;
+/// `index` entry of the structural parameter `samples_per_step` (FMI 3.0 only).
+const SPS_INDEX: u16 = u16::MAX - 1;
+/// `index` entries of the block ports (FMI 3.0 only): `PORT_BASE + k` is port k.
+const PORT_BASE: u16 = 0xF000;
 
 /// The value reference of the independent variable `time` that FMI 3.0 requires: one above
 /// the model's largest (fmi-build writes the same into the FMI 3.0 model description).
@@ -64,27 +68,66 @@ pub struct Instance<M: CoSimModel> {
     time_variable: Option<Variable>,
     /// Keeps the strings returned by a get of strings alive until the next call.
     pub(crate) string_buffer: Vec<CString>,
+    /// What this version exposes of `M::BLOCKS` (nothing in FMI 2.0).
+    blocks: Blocks,
+    /// `samples_per_step`: the size of every block port (1 where there are none).
+    samples_per_step: u64,
+    /// vr → the block port that replaces this scalar input.
+    replaced_by: Vec<Option<u8>>,
+}
+
+/// What a get or set of Float64 value references involves.
+struct Request {
+    time: bool,
+    tuning: bool,
+    /// A block port among them.
+    ports: bool,
+    /// The number of values (N per block port).
+    values: usize,
 }
 
 impl<M: CoSimModel> Instance<M> {
     pub fn new(version: Version, logger: Logger) -> Self {
+        let blocks = if version == Version::Fmi3 {
+            M::BLOCKS
+        } else {
+            Blocks::NONE
+        };
         assert!(
-            M::VARIABLES.len() < TIME_INDEX as usize,
+            M::VARIABLES.len() + blocks.fmi3_variables.len() < PORT_BASE as usize
+                && blocks.ports.len() < 256,
             "too many variables"
         );
         let time_variable = (version == Version::Fmi3).then(|| independent_variable(M::VARIABLES));
         let max_vr = M::VARIABLES
             .iter()
+            .chain(blocks.fmi3_variables)
+            .chain(M::BLOCKS.ports.iter().map(|p| &p.var))
             .map(|v| v.vr)
             .chain(time_variable.map(|t| t.vr))
+            .chain(blocks.samples_per_step.map(|p| p.vr))
             .max()
             .unwrap_or(0);
         let mut index = vec![None; max_vr as usize + 1];
-        for (i, v) in M::VARIABLES.iter().enumerate() {
+        for (i, v) in M::VARIABLES.iter().chain(blocks.fmi3_variables).enumerate() {
             index[v.vr as usize] = Some(i as u16);
+        }
+        for (k, p) in blocks.ports.iter().enumerate() {
+            index[p.var.vr as usize] = Some(PORT_BASE + k as u16);
+        }
+        if let Some(p) = blocks.samples_per_step {
+            index[p.vr as usize] = Some(SPS_INDEX);
         }
         if let Some(t) = time_variable {
             index[t.vr as usize] = Some(TIME_INDEX);
+        }
+        // Both versions keep a scalar and its one-element block equal, so that the model's
+        // state does not depend on the version.
+        let mut replaced_by = vec![None; max_vr as usize + 1];
+        for (k, p) in M::BLOCKS.ports.iter().enumerate() {
+            if let Some(s) = p.scalar {
+                replaced_by[s as usize] = Some(k as u8);
+            }
         }
         let mut inst = Instance {
             model: M::new(),
@@ -97,12 +140,43 @@ impl<M: CoSimModel> Instance<M> {
             index,
             time_variable,
             string_buffer: Vec::new(),
+            blocks,
+            samples_per_step: 1,
+            replaced_by,
         };
         inst.apply_start_values();
         inst
     }
 
+    /// The start of `samples_per_step` (1 without block ports).
+    fn default_samples_per_step() -> u64 {
+        M::BLOCKS.samples_per_step.map_or(1, |p| p.start.max(1))
+    }
+
+    /// Gives every block port `n` elements, input blocks filled with their scalars' values
+    /// (or their start values).
+    fn resize_blocks(&mut self, n: u64) {
+        self.samples_per_step = n;
+        self.model.resize_blocks(n as usize);
+        for p in M::BLOCKS.ports {
+            if p.var.causality != Causality::Input {
+                continue;
+            }
+            let x = match (p.scalar, p.var.start) {
+                (Some(s), _) => self.model.get_real(s),
+                (None, Some(Start::Real(x))) => x,
+                _ => 0.0,
+            };
+            self.model.block_mut(p.var.vr).fill(x);
+        }
+    }
+
     fn apply_start_values(&mut self) {
+        for v in M::BLOCKS.fmi3_variables {
+            if let Some(Start::Real(x)) = v.start {
+                self.model.set_real(v.vr, x);
+            }
+        }
         for v in M::VARIABLES {
             match v.start {
                 Some(Start::Real(x)) => self.model.set_real(v.vr, x),
@@ -112,6 +186,7 @@ impl<M: CoSimModel> Instance<M> {
                 None => {}
             }
         }
+        self.resize_blocks(Self::default_samples_per_step());
     }
 
     pub fn version(&self) -> Version {
@@ -126,7 +201,17 @@ impl<M: CoSimModel> Instance<M> {
     }
     /// The variables this version exposes: the model's and, in FMI 3.0, `time`.
     pub fn variables(&self) -> impl Iterator<Item = Variable> + '_ {
-        M::VARIABLES.iter().copied().chain(self.time_variable)
+        M::VARIABLES
+            .iter()
+            .chain(self.blocks.fmi3_variables)
+            .chain(self.blocks.ports.iter().map(|p| &p.var))
+            .copied()
+            .chain(self.time_variable)
+    }
+
+    /// `samples_per_step`, the size of every block port.
+    pub fn samples_per_step(&self) -> u64 {
+        self.samples_per_step
     }
 
     /// The adapter's name of an operation, for messages.
@@ -185,15 +270,47 @@ impl<M: CoSimModel> Instance<M> {
     fn variable_of(&self, vr: u32) -> Option<&Variable> {
         match self.index.get(vr as usize).copied().flatten() {
             Some(TIME_INDEX) => self.time_variable.as_ref(),
-            Some(i) => M::VARIABLES.get(i as usize),
+            Some(SPS_INDEX) => None,
+            Some(i) if i >= PORT_BASE => self
+                .blocks
+                .ports
+                .get((i - PORT_BASE) as usize)
+                .map(|p| &p.var),
+            Some(i) => M::VARIABLES.get(i as usize).or_else(|| {
+                self.blocks
+                    .fmi3_variables
+                    .get(i as usize - M::VARIABLES.len())
+            }),
             None => None,
         }
+    }
+
+    /// The block port of `vr`, if it is one.
+    #[inline]
+    fn port_of(&self, vr: u32) -> Option<&crate::BlockPort> {
+        match self.index.get(vr as usize).copied().flatten() {
+            Some(i) if (PORT_BASE..SPS_INDEX).contains(&i) => {
+                self.blocks.ports.get((i - PORT_BASE) as usize)
+            }
+            _ => None,
+        }
+    }
+
+    fn is_samples_per_step(&self, vr: u32) -> bool {
+        self.index.get(vr as usize).copied().flatten() == Some(SPS_INDEX)
     }
 
     #[cold]
     #[inline(never)]
     fn lookup_error(&self, op: Op, vr: u32, ty: VarType) -> Status {
         let f = self.fname(op);
+        if self.is_samples_per_step(vr) {
+            let name = self.blocks.samples_per_step.map_or("?", |p| p.name);
+            return self.error(&format!(
+                "{f}: value reference {vr} is {name} of type UInt64, not {}",
+                machine::type_name(self.version, ty)
+            ));
+        }
         match self.variable_of(vr) {
             Some(v) => self.error(&format!(
                 "{f}: value reference {vr} is {} of type {}, not {}",
@@ -222,12 +339,18 @@ impl<M: CoSimModel> Instance<M> {
     }
 
     /// Resolves and checks value references for a get; computes calculated values if needed.
-    /// Returns whether `time` is among them (its value is the layer's).
-    fn prepare_get(&mut self, vrs: &[u32], ty: VarType) -> Result<bool, Status> {
+    /// Says whether `time` is among them (its value is the layer's) and how many values they
+    /// have.
+    fn prepare_get(&mut self, vrs: &[u32], ty: VarType) -> Result<Request, Status> {
         let op = Op::Get(ty);
         self.require(op)?;
-        let (mut needs_calculation, mut time) = (false, false);
+        let (mut needs_calculation, mut time, mut ports) = (false, false, false);
+        let mut values = vrs.len();
         for &vr in vrs {
+            if self.port_of(vr).is_some() {
+                ports = true;
+                values += self.samples_per_step as usize - 1;
+            }
             let v = self.lookup(op, vr, ty)?;
             if self.phase == Phase::Instantiated
                 && v.start.is_none()
@@ -250,16 +373,61 @@ impl<M: CoSimModel> Instance<M> {
         if needs_calculation && self.phase == Phase::InitializationMode {
             self.ensure_calculated(op)?;
         }
-        Ok(time)
+        Ok(Request {
+            time,
+            tuning: false,
+            ports,
+            values,
+        })
+    }
+
+    /// nValues is not the number of values of the value references (N per block port).
+    #[cold]
+    #[inline(never)]
+    fn count_error(&self, op: Op, vrs: &[u32], n_values: usize, needed: usize) -> Status {
+        let n = self.samples_per_step;
+        let arrays: Vec<String> = vrs
+            .iter()
+            .filter_map(|&vr| self.port_of(vr))
+            .map(|p| p.var.name.to_string())
+            .collect();
+        let sps = self
+            .blocks
+            .samples_per_step
+            .map_or("samples_per_step", |p| p.name);
+        let why = if arrays.is_empty() {
+            "all scalar variables".to_string()
+        } else {
+            format!(
+                "{} of {n} element{} each ({sps} = {n}), the others scalars",
+                arrays.join(", "),
+                if n == 1 { "" } else { "s" }
+            )
+        };
+        self.error(&format!(
+            "{}: nValues = {n_values}, but the {} value references ({why}) need {needed}",
+            self.fname(op),
+            vrs.len()
+        ))
     }
 
     /// Checks that each variable may be set now (FMI 2.0 §4.2.4, FMI 3.0 §2.3 and §4.2.1).
     /// Returns whether a tunable parameter is set between steps (to be applied by `tune`).
-    fn prepare_set(&mut self, vrs: &[u32], ty: VarType) -> Result<bool, Status> {
+    fn prepare_set(&mut self, vrs: &[u32], ty: VarType) -> Result<Request, Status> {
         let op = Op::Set(ty);
         self.require(op)?;
-        let mut tuning = false;
+        let (mut tuning, mut ports) = (false, false);
+        let mut values = vrs.len();
         for &vr in vrs {
+            if self.port_of(vr).is_some() {
+                ports = true;
+                values += self.samples_per_step as usize - 1;
+            }
+            if self.samples_per_step > 1 {
+                if let Some(k) = self.replaced_by.get(vr as usize).copied().flatten() {
+                    return Err(self.replaced_error(op, vr, k));
+                }
+            }
             let v = self.lookup(op, vr, ty)?;
             let (name, causality, variability) = (v.name, v.causality, v.variability);
             let settable = match causality {
@@ -295,20 +463,65 @@ impl<M: CoSimModel> Instance<M> {
                 tuning = true;
             }
         }
-        Ok(tuning)
+        Ok(Request {
+            time: false,
+            tuning,
+            ports,
+            values,
+        })
     }
 
+    /// A scalar input set while its block replaces it (samples_per_step > 1).
+    #[cold]
+    #[inline(never)]
+    fn replaced_error(&self, op: Op, vr: u32, port: u8) -> Status {
+        let name = self.variable_of(vr).map_or("?", |v| v.name);
+        let block = M::BLOCKS.ports[port as usize].var.name;
+        let sps = M::BLOCKS
+            .samples_per_step
+            .map_or("samples_per_step", |p| p.name);
+        self.error(&format!(
+            "{}: {name} cannot be set with {sps} = {}: {block} replaces it (set {block}, {} values, one per sub-interval)",
+            self.fname(op),
+            self.samples_per_step,
+            self.samples_per_step
+        ))
+    }
+
+    /// `out` holds the values in order, N for each block port.
     pub fn get_real(&mut self, vrs: &[u32], out: &mut [f64]) -> Status {
-        let time = match self.prepare_get(vrs, VarType::Real) {
-            Ok(t) => t,
+        let req = match self.prepare_get(vrs, VarType::Real) {
+            Ok(r) => r,
             Err(s) => return s,
         };
-        for (o, &vr) in out.iter_mut().zip(vrs) {
-            *o = if time && Some(vr) == self.time_variable.map(|t| t.vr) {
-                self.time
+        if out.len() != req.values {
+            return self.count_error(Op::Get(VarType::Real), vrs, out.len(), req.values);
+        }
+        let time = req.time;
+        if !req.ports {
+            for (o, &vr) in out.iter_mut().zip(vrs) {
+                *o = if time && Some(vr) == self.time_variable.map(|t| t.vr) {
+                    self.time
+                } else {
+                    self.model.get_real(vr)
+                };
+            }
+            return Status::Ok;
+        }
+        let n = self.samples_per_step as usize;
+        let mut pos = 0;
+        for &vr in vrs {
+            if self.port_of(vr).is_some() {
+                out[pos..pos + n].copy_from_slice(&self.model.block(vr)[..n]);
+                pos += n;
             } else {
-                self.model.get_real(vr)
-            };
+                out[pos] = if time && Some(vr) == self.time_variable.map(|t| t.vr) {
+                    self.time
+                } else {
+                    self.model.get_real(vr)
+                };
+                pos += 1;
+            }
         }
         Status::Ok
     }
@@ -354,10 +567,17 @@ impl<M: CoSimModel> Instance<M> {
 
     pub fn set_real(&mut self, vrs: &[u32], values: &[f64]) -> Status {
         let op = Op::Set(VarType::Real);
-        let tuning = match self.prepare_set(vrs, VarType::Real) {
-            Ok(t) => t,
+        let req = match self.prepare_set(vrs, VarType::Real) {
+            Ok(r) => r,
             Err(s) => return s,
         };
+        if values.len() != req.values {
+            return self.count_error(op, vrs, values.len(), req.values);
+        }
+        if req.ports {
+            return self.set_real_with_blocks(vrs, values);
+        }
+        let tuning = req.tuning;
         for (&vr, &x) in vrs.iter().zip(values) {
             if !x.is_finite() {
                 let name = self.variable_of(vr).map(|v| v.name).unwrap_or("?");
@@ -376,6 +596,7 @@ impl<M: CoSimModel> Instance<M> {
         };
         for (&vr, &x) in vrs.iter().zip(values) {
             self.model.set_real(vr, x);
+            self.sync_block(vr, x);
         }
         if tuning {
             let ctx = Context::new(self.start_time, &self.logger);
@@ -390,6 +611,158 @@ impl<M: CoSimModel> Instance<M> {
                 ));
             }
         }
+        Status::Ok
+    }
+
+    /// With N = 1 a scalar input and its one-element block are one value.
+    #[inline]
+    fn sync_block(&mut self, vr: u32, x: f64) {
+        if let Some(k) = self.replaced_by.get(vr as usize).copied().flatten() {
+            let port = M::BLOCKS.ports[k as usize].var.vr;
+            if let Some(b) = self.model.block_mut(port).first_mut() {
+                *b = x;
+            }
+        }
+    }
+
+    /// A set of Float64 values that includes block ports (checked by `prepare_set`): all or
+    /// nothing. Tunable parameters among them are applied by `tune` as in `set_real`.
+    #[cold]
+    fn set_real_with_blocks(&mut self, vrs: &[u32], values: &[f64]) -> Status {
+        let op = Op::Set(VarType::Real);
+        let n = self.samples_per_step as usize;
+        let sizes: Vec<usize> = vrs
+            .iter()
+            .map(|&vr| if self.port_of(vr).is_some() { n } else { 1 })
+            .collect();
+        let mut pos = 0;
+        for (&vr, &size) in vrs.iter().zip(&sizes) {
+            if let Some(j) = values[pos..pos + size].iter().position(|x| !x.is_finite()) {
+                let name = self.variable_of(vr).map_or("?", |v| v.name);
+                let at = if self.port_of(vr).is_some() {
+                    format!("[{j}]")
+                } else {
+                    String::new()
+                };
+                return self.error(&format!(
+                    "{}: {name}{at}: must be finite, got {}",
+                    self.fname(op),
+                    values[pos + j]
+                ));
+            }
+            pos += size;
+        }
+        let scalars: Vec<(u32, f64)> = {
+            let mut pos = 0;
+            let mut v = Vec::new();
+            for (&vr, &size) in vrs.iter().zip(&sizes) {
+                if self.port_of(vr).is_none() {
+                    v.push((vr, values[pos]));
+                }
+                pos += size;
+            }
+            v
+        };
+        // Tunable parameters in the same call go through `set_real` (and `tune`) first.
+        if !scalars.is_empty() {
+            let (svrs, svals): (Vec<u32>, Vec<f64>) = scalars.into_iter().unzip();
+            let s = self.set_real(&svrs, &svals);
+            if s != Status::Ok {
+                return s;
+            }
+        }
+        let mut pos = 0;
+        for (&vr, &size) in vrs.iter().zip(&sizes) {
+            if let Some(p) = self.port_of(vr).copied() {
+                self.model.block_mut(vr)[..n].copy_from_slice(&values[pos..pos + n]);
+                if let (Some(s), 1) = (p.scalar, n) {
+                    self.model.set_real(s, values[pos]);
+                }
+            }
+            pos += size;
+        }
+        Status::Ok
+    }
+
+    /// `fmi3GetUInt64`: the structural parameter `samples_per_step`.
+    pub fn get_uint64(&mut self, vrs: &[u32], out: &mut [u64]) -> Status {
+        let op = Op::GetUInt64;
+        if let Err(s) = self.require(op) {
+            return s;
+        }
+        if let Some(&vr) = vrs.iter().find(|&&vr| !self.is_samples_per_step(vr)) {
+            return self.uint64_error(op, vr);
+        }
+        out.iter_mut().for_each(|o| *o = self.samples_per_step);
+        Status::Ok
+    }
+
+    /// `fmi3SetUInt64`: `samples_per_step`, in Instantiated or Configuration Mode; the block
+    /// ports are resized at once (never during steps).
+    pub fn set_uint64(&mut self, vrs: &[u32], values: &[u64]) -> Status {
+        let op = Op::SetUInt64;
+        if let Err(s) = self.require(op) {
+            return s;
+        }
+        if let Some(&vr) = vrs.iter().find(|&&vr| !self.is_samples_per_step(vr)) {
+            return self.uint64_error(op, vr);
+        }
+        let Some(p) = self.blocks.samples_per_step else {
+            return self.uint64_error(op, vrs.first().copied().unwrap_or(0));
+        };
+        for &n in values {
+            if n < p.min.max(1) || n > p.max {
+                return self.error(&format!(
+                    "{}: {}: must be in {}..={}, got {n}",
+                    self.fname(op),
+                    p.name,
+                    p.min.max(1),
+                    p.max
+                ));
+            }
+        }
+        if let Some(&n) = values.last() {
+            if n != self.samples_per_step {
+                self.resize_blocks(n);
+            }
+            self.dirty = true;
+        }
+        Status::Ok
+    }
+
+    #[cold]
+    #[inline(never)]
+    fn uint64_error(&self, op: Op, vr: u32) -> Status {
+        let f = self.fname(op);
+        match self.variable_of(vr) {
+            Some(v) => self.error(&format!(
+                "{f}: value reference {vr} is {} of type {}, not UInt64",
+                v.name,
+                machine::type_name(self.version, v.ty)
+            )),
+            None => self.error(&format!("{f}: unknown value reference {vr}")),
+        }
+    }
+
+    /// `fmi3EnterConfigurationMode` (from Instantiated; only with a structural parameter).
+    pub fn enter_configuration_mode(&mut self) -> Status {
+        let op = Op::EnterConfigurationMode;
+        if let Err(s) = self.require(op) {
+            return s;
+        }
+        if self.blocks.samples_per_step.is_none() {
+            return self.unsupported(self.fname(op), "this FMU has no structural parameters");
+        }
+        self.phase = Phase::ConfigurationMode;
+        Status::Ok
+    }
+
+    /// `fmi3ExitConfigurationMode`: back to Instantiated with the block size in force.
+    pub fn exit_configuration_mode(&mut self) -> Status {
+        if let Err(s) = self.require(Op::ExitConfigurationMode) {
+            return s;
+        }
+        self.phase = Phase::Instantiated;
         Status::Ok
     }
 
@@ -536,6 +909,9 @@ impl<M: CoSimModel> Instance<M> {
             ));
         }
         let ctx = Context::new(self.start_time, &self.logger);
+        if let Err(msg) = self.model.check_step(&ctx, t, h) {
+            return self.error(&format!("{} at t = {t}: {msg}", self.fname(Op::DoStep)));
+        }
         let result = self.model.do_step(&ctx, t, h);
         let warned = ctx.warned.get();
         match result {
@@ -589,6 +965,15 @@ impl<M: CoSimModel> Instance<M> {
             }
         }
         self.model.save_state(&mut w);
+        // The block ports and the FMI-3-only variables (in both versions: the bytes do not
+        // depend on the version).
+        w.u64(self.samples_per_step);
+        for p in M::BLOCKS.ports {
+            w.f64s(self.model.block(p.var.vr));
+        }
+        for v in M::BLOCKS.fmi3_variables {
+            w.f64(self.model.get_real(v.vr));
+        }
         state::seal(M::GUID, w)
     }
 
@@ -608,10 +993,31 @@ impl<M: CoSimModel> Instance<M> {
             }
         }
         model.load_state(&mut r)?;
+        let n = r.u64()?;
+        let max = M::BLOCKS.samples_per_step.map_or(1, |p| p.max);
+        if n == 0 || n > max {
+            return Err(format!("FMU state corrupt: samples_per_step {n}"));
+        }
+        model.resize_blocks(n as usize);
+        for p in M::BLOCKS.ports {
+            let b = r.f64s()?;
+            if b.len() != n as usize {
+                return Err(format!(
+                    "FMU state corrupt: {} has {} elements",
+                    p.var.name,
+                    b.len()
+                ));
+            }
+            model.block_mut(p.var.vr).copy_from_slice(&b);
+        }
+        for v in M::BLOCKS.fmi3_variables {
+            model.set_real(v.vr, r.f64()?);
+        }
         if !r.is_at_end() {
             return Err("FMU state corrupt: trailing bytes".into());
         }
         self.model = model;
+        self.samples_per_step = n;
         self.dirty = dirty;
         self.phase = phase;
         self.time = time;

@@ -32,16 +32,19 @@ pub enum Phase {
     Terminated,
     /// FMI 2.0 error (after a failed initialization or step); FMI 3.0 calls it Terminated.
     Error,
+    /// FMI 3.0 Configuration Mode (structural parameters are set; FMI 2.0 has none).
+    ConfigurationMode,
 }
 
 impl Phase {
-    pub const ALL: [Phase; 6] = [
+    pub const ALL: [Phase; 7] = [
         Phase::Instantiated,
         Phase::InitializationMode,
         Phase::StepComplete,
         Phase::StepFailed,
         Phase::Terminated,
         Phase::Error,
+        Phase::ConfigurationMode,
     ];
 
     pub(crate) fn code(self) -> u8 {
@@ -64,6 +67,7 @@ impl Phase {
             (_, Phase::Terminated) => "Terminated",
             (Version::Fmi2, Phase::Error) => "Error",
             (Version::Fmi3, Phase::Error) => "Terminated",
+            (_, Phase::ConfigurationMode) => "ConfigurationMode",
         }
     }
 }
@@ -74,7 +78,7 @@ pub struct Phases(u8);
 
 impl Phases {
     pub const NONE: Phases = Phases(0);
-    pub const ALL: Phases = Phases(0b11_1111);
+    pub const ALL: Phases = Phases(0b111_1111);
 
     pub const fn of(phases: &[Phase]) -> Phases {
         let mut bits = 0u8;
@@ -125,6 +129,11 @@ pub enum Op {
     DoStep,
     /// FMI 2.0 only.
     GetStatus(StatusFn),
+    /// FMI 3.0 only: Configuration Mode and the UInt64 structural parameter.
+    EnterConfigurationMode,
+    ExitConfigurationMode,
+    GetUInt64,
+    SetUInt64,
 }
 
 use Phase::*;
@@ -166,6 +175,16 @@ pub const fn allowed(version: Version, op: Op) -> Phases {
         // FMI 2.0 §4.2.4: stepComplete, stepInProgress, stepFailed and terminated (not error).
         (Version::Fmi2, Op::GetStatus(_)) => Phases::of(&[StepComplete, StepFailed, Terminated]),
         (Version::Fmi3, Op::GetStatus(_)) => Phases::NONE,
+        (
+            Version::Fmi2,
+            Op::EnterConfigurationMode | Op::ExitConfigurationMode | Op::GetUInt64 | Op::SetUInt64,
+        ) => Phases::NONE,
+        (Version::Fmi3, Op::EnterConfigurationMode) => Phases::of(&[Instantiated]),
+        (Version::Fmi3, Op::ExitConfigurationMode) => Phases::of(&[ConfigurationMode]),
+        (Version::Fmi3, Op::GetUInt64) => Phases::ALL,
+        // FMI 3.0 §2.4.7.3: a fixed structural parameter in Configuration Mode; also in
+        // Instantiated, for masters that never enter Configuration Mode.
+        (Version::Fmi3, Op::SetUInt64) => Phases::of(&[Instantiated, ConfigurationMode]),
     }
 }
 
@@ -237,11 +256,19 @@ pub fn function_name(version: Version, op: Op) -> &'static str {
         (Fmi2, Op::GetStatus(StatusFn::Boolean)) => "fmi2GetBooleanStatus",
         (Fmi2, Op::GetStatus(StatusFn::String)) => "fmi2GetStringStatus",
         (Fmi3, Op::GetStatus(_)) => "(no FMI 3.0 status function)",
+        (Fmi2, Op::EnterConfigurationMode | Op::ExitConfigurationMode) => {
+            "(no FMI 2.0 Configuration Mode)"
+        }
+        (Fmi2, Op::GetUInt64 | Op::SetUInt64) => "(no FMI 2.0 UInt64)",
+        (Fmi3, Op::EnterConfigurationMode) => "fmi3EnterConfigurationMode",
+        (Fmi3, Op::ExitConfigurationMode) => "fmi3ExitConfigurationMode",
+        (Fmi3, Op::GetUInt64) => "fmi3GetUInt64",
+        (Fmi3, Op::SetUInt64) => "fmi3SetUInt64",
     }
 }
 
 /// Every operation, for tables and tests.
-pub const OPS: [Op; 28] = [
+pub const OPS: [Op; 32] = [
     Op::Instantiate,
     Op::FreeInstance,
     Op::SetDebugLogging,
@@ -270,6 +297,10 @@ pub const OPS: [Op; 28] = [
     Op::GetStatus(StatusFn::Integer),
     Op::GetStatus(StatusFn::Boolean),
     Op::GetStatus(StatusFn::String),
+    Op::EnterConfigurationMode,
+    Op::ExitConfigurationMode,
+    Op::GetUInt64,
+    Op::SetUInt64,
 ];
 
 /// The FMI 3.0 name of an FMI 2.0 identifier that a text (a variable's description, a log
@@ -307,7 +338,7 @@ mod tests {
             assert_eq!(Phase::from_code(p.code()), Some(p));
             assert!(!p.name(Version::Fmi2).is_empty() && !p.name(Version::Fmi3).is_empty());
         }
-        assert_eq!(Phase::from_code(6), None);
+        assert_eq!(Phase::from_code(7), None);
         assert_eq!(Phase::StepComplete.name(Version::Fmi3), "StepMode");
         assert_eq!(Phase::Error.name(Version::Fmi3), "Terminated");
     }
@@ -327,11 +358,15 @@ mod tests {
             let (a, b) = (allowed(Version::Fmi2, op), allowed(Version::Fmi3, op));
             match op {
                 Op::SetupExperiment | Op::GetStatus(_) => assert_eq!(b, Phases::NONE, "{op:?}"),
+                Op::EnterConfigurationMode
+                | Op::ExitConfigurationMode
+                | Op::GetUInt64
+                | Op::SetUInt64 => assert_eq!(a, Phases::NONE, "{op:?}"),
                 Op::Get(_) => {
                     assert!(!a.contains(Instantiated) && b.contains(Instantiated));
                     assert!(Phase::ALL
                         .iter()
-                        .filter(|p| **p != Instantiated)
+                        .filter(|p| **p != Instantiated && **p != ConfigurationMode)
                         .all(|p| a.contains(*p) == b.contains(*p)));
                 }
                 _ => assert_eq!(a, b, "{op:?}"),

@@ -7,7 +7,8 @@
 use super::machine::{allowed, OPS};
 use super::*;
 use crate::{
-    Causality, CoSimModel, Context, Start, StateReader, StateWriter, VarType, Variability, Variable,
+    BlockPort, Blocks, Causality, CoSimModel, Context, Start, StateReader, StateWriter,
+    StructuralParameter, VarType, Variability, Variable,
 };
 use std::cell::RefCell;
 use std::rc::Rc;
@@ -45,6 +46,38 @@ const C: u32 = 7;
 const CNT: u32 = 8;
 const ON: u32 = 9;
 const TXT: u32 = 10;
+// FMI 3.0 only (after `time`, 11)
+const SPS: u32 = 20;
+const U_BLOCK: u32 = 21;
+const Y_BLOCK: u32 = 22;
+
+const BLOCKS: Blocks = Blocks {
+    samples_per_step: Some(StructuralParameter {
+        name: "samples_per_step",
+        vr: SPS,
+        start: 1,
+        min: 1,
+        max: 1000,
+    }),
+    ports: &[
+        BlockPort {
+            var: var(
+                "u_block",
+                U_BLOCK,
+                Real,
+                Input,
+                Continuous,
+                Some(Start::Real(0.0)),
+            ),
+            scalar: Some(U),
+        },
+        BlockPort {
+            var: var("y_block", Y_BLOCK, Real, Output, Continuous, None),
+            scalar: None,
+        },
+    ],
+    fmi3_variables: &[],
+};
 
 const VARIABLES: &[Variable] = &[
     var("p", P, Real, Parameter, Fixed, Some(Start::Real(1.0))),
@@ -97,6 +130,8 @@ struct Model {
     on: bool,
     txt: String,
     calculations: u32,
+    u_block: Vec<f64>,
+    y_block: Vec<f64>,
 }
 
 impl CoSimModel for Model {
@@ -105,9 +140,34 @@ impl CoSimModel for Model {
     const VARIABLES: &'static [Variable] = VARIABLES;
     const LOG_CATEGORIES: &'static [&'static str] =
         &["logStatusWarning", "logStatusError", "logInfo", "logCalls"];
+    const BLOCKS: Blocks = BLOCKS;
 
     fn new() -> Self {
         Model::default()
+    }
+    fn resize_blocks(&mut self, n: usize) {
+        self.u_block = vec![0.0; n];
+        self.y_block = vec![0.0; n];
+    }
+    fn block(&self, vr: u32) -> &[f64] {
+        if vr == U_BLOCK {
+            &self.u_block
+        } else {
+            &self.y_block
+        }
+    }
+    fn block_mut(&mut self, vr: u32) -> &mut [f64] {
+        if vr == U_BLOCK {
+            &mut self.u_block
+        } else {
+            &mut self.y_block
+        }
+    }
+    fn check_step(&self, _ctx: &Context, _t: f64, h: f64) -> Result<(), String> {
+        if self.u_block.len() > 1 && h > 1.0 {
+            return Err(format!("samples_per_step: a step of {h} s is too long"));
+        }
+        Ok(())
     }
     fn get_real(&self, vr: u32) -> f64 {
         match vr {
@@ -196,7 +256,12 @@ impl CoSimModel for Model {
         if self.u > 10.0 {
             ctx.warning("u above 10");
         }
-        self.y += self.g * self.u * h;
+        // y after each sub-interval; with N = 1, u_block[0] is u.
+        let n = self.u_block.len();
+        for j in 0..n {
+            self.y += self.g * self.u_block[j] * (h / n as f64);
+            self.y_block[j] = self.y;
+        }
         self.cnt += 1;
         Ok(())
     }
@@ -269,6 +334,11 @@ fn drive(inst: &mut Instance<Model>, phase: Phase) {
             assert_eq!(enter(inst), Status::Ok);
             assert_eq!(inst.exit_initialization_mode(), Status::Error);
         }
+        Phase::ConfigurationMode => match inst.version() {
+            Version::Fmi3 => assert_eq!(inst.enter_configuration_mode(), Status::Ok),
+            // unreachable through FMI 2.0: set directly, to check the table there too
+            Version::Fmi2 => inst.phase = Phase::ConfigurationMode,
+        },
     }
     assert_eq!(inst.phase(), phase);
 }
@@ -299,13 +369,21 @@ fn standard_allows(version: Version, op: Op, phase: Phase) -> bool {
         (_, Op::ExitInitializationMode) => phase == InitializationMode,
         (Version::Fmi2, Op::Terminate) => matches!(phase, StepComplete | StepFailed),
         (Version::Fmi3, Op::Terminate) => fmi3_phase == StepComplete || phase == StepFailed,
-        (Version::Fmi2, Op::Get(_)) => phase != Instantiated,
+        (Version::Fmi2, Op::Get(_)) => !matches!(phase, Instantiated | ConfigurationMode),
         (Version::Fmi3, Op::Get(_)) => true,
         (_, Op::Set(_)) => matches!(phase, Instantiated | InitializationMode | StepComplete),
         (_, Op::DoStep) => phase == StepComplete,
         (Version::Fmi2, Op::GetStatus(_)) => {
             matches!(phase, StepComplete | StepFailed | Terminated)
         }
+        (
+            Version::Fmi2,
+            Op::EnterConfigurationMode | Op::ExitConfigurationMode | Op::GetUInt64 | Op::SetUInt64,
+        ) => false,
+        (Version::Fmi3, Op::EnterConfigurationMode) => phase == Instantiated,
+        (Version::Fmi3, Op::ExitConfigurationMode) => phase == ConfigurationMode,
+        (Version::Fmi3, Op::GetUInt64) => true,
+        (Version::Fmi3, Op::SetUInt64) => matches!(phase, Instantiated | ConfigurationMode),
     }
 }
 
@@ -362,6 +440,10 @@ fn perform(inst: &mut Instance<Model>, op: Op) -> Option<Status> {
         }
         Op::DoStep => inst.do_step(k, H),
         Op::GetStatus(_) => inst.require(op).err().unwrap_or(Status::Ok),
+        Op::EnterConfigurationMode => inst.enter_configuration_mode(),
+        Op::ExitConfigurationMode => inst.exit_configuration_mode(),
+        Op::GetUInt64 => inst.get_uint64(&[SPS], &mut [0]),
+        Op::SetUInt64 => inst.set_uint64(&[SPS], &[1]),
     })
 }
 
@@ -369,6 +451,9 @@ fn perform(inst: &mut Instance<Model>, op: Op) -> Option<Status> {
 fn continuation(inst: &mut Instance<Model>) -> Vec<u64> {
     let mut out = vec![inst.phase() as u64, inst.time().to_bits()];
     let mut y = [0.0];
+    if inst.phase() == Phase::ConfigurationMode {
+        out.push(inst.exit_configuration_mode() as u64);
+    }
     if inst.phase() == Phase::Instantiated {
         out.push(enter(inst) as u64);
     }
@@ -429,6 +514,8 @@ fn every_operation_in_every_phase_of_both_versions() {
                     op,
                     Op::EnterInitializationMode
                         | Op::ExitInitializationMode
+                        | Op::EnterConfigurationMode
+                        | Op::ExitConfigurationMode
                         | Op::Terminate
                         | Op::Reset
                         | Op::DoStep
@@ -633,7 +720,10 @@ fn fmi3_has_the_independent_variable_time_and_reads_start_values_when_instantiat
         (time.name, time.vr, time.causality),
         ("time", 11, Causality::Independent)
     );
-    assert_eq!(inst.variables().count(), VARIABLES.len() + 1);
+    assert_eq!(
+        inst.variables().count(),
+        VARIABLES.len() + 1 + BLOCKS.ports.len()
+    );
     let mut v = [f64::NAN; 3];
     assert_eq!(
         inst.get_real(&[P, U, time.vr], &mut v),
@@ -722,4 +812,97 @@ fn the_independent_value_reference_is_one_above_the_largest() {
     assert_eq!(independent_value_reference(&[]), 0);
     assert_eq!(independent_value_reference(VARIABLES), 11);
     assert_eq!(independent_value_reference(&VARIABLES[..3]), 3);
+}
+
+#[test]
+fn block_ports_sizes_scalars_and_state() {
+    let (mut inst, log) = instance(Version::Fmi3);
+    // N = 1: the scalar input and its one-element block are one value.
+    assert_eq!(inst.set_real(&[U], &[3.0]), Status::Ok);
+    let mut b = [0.0];
+    assert_eq!(inst.get_real(&[U_BLOCK], &mut b), Status::Ok);
+    assert_eq!(b, [3.0]);
+    assert_eq!(inst.set_real(&[U_BLOCK], &[4.0]), Status::Ok);
+    assert_eq!(inst.get_real(&[U], &mut b), Status::Ok);
+    assert_eq!(b, [4.0]);
+    // N = 0 and beyond max: refused, naming samples_per_step.
+    assert_eq!(inst.set_uint64(&[SPS], &[0]), Status::Error);
+    assert!(errors(&log)
+        .last()
+        .unwrap()
+        .contains("samples_per_step: must be in 1..=1000, got 0"));
+    assert_eq!(inst.set_uint64(&[SPS], &[1001]), Status::Error);
+    // Configuration Mode: N = 4; the input block takes the scalar's value.
+    assert_eq!(inst.enter_configuration_mode(), Status::Ok);
+    assert_eq!(inst.set_real(&[U], &[1.0]), Status::Error);
+    assert_eq!(inst.set_uint64(&[SPS], &[4]), Status::Ok);
+    assert_eq!(inst.exit_configuration_mode(), Status::Ok);
+    let mut n = [0u64];
+    assert_eq!(inst.get_uint64(&[SPS], &mut n), Status::Ok);
+    assert_eq!(n, [4]);
+    let mut u4 = [0.0; 4];
+    assert_eq!(inst.get_real(&[U_BLOCK], &mut u4), Status::Ok);
+    assert_eq!(u4, [4.0; 4]);
+    // a scalar input that a block replaces, with N > 1
+    assert_eq!(inst.set_real(&[U], &[1.0]), Status::Error);
+    let e = errors(&log).last().unwrap().clone();
+    assert!(
+        e.contains(
+            "fmi3SetFloat64: u cannot be set with samples_per_step = 4: u_block replaces it"
+        ),
+        "{e}"
+    );
+    // wrong nValues, naming the array
+    assert_eq!(inst.set_real(&[U_BLOCK], &[1.0; 3]), Status::Error);
+    let e = errors(&log).last().unwrap().clone();
+    assert!(
+        e.contains("nValues = 3")
+            && e.contains("u_block of 4 elements each")
+            && e.contains("need 4"),
+        "{e}"
+    );
+    assert_eq!(inst.get_real(&[P, U_BLOCK], &mut [0.0; 4]), Status::Error);
+    assert!(errors(&log).last().unwrap().contains("need 5"));
+    // non-finite element, named with its index
+    assert_eq!(
+        inst.set_real(&[G, U_BLOCK], &[1.0, 1.0, 2.0, f64::NAN, 4.0]),
+        Status::Error
+    );
+    assert!(errors(&log)
+        .last()
+        .unwrap()
+        .contains("u_block[2]: must be finite"));
+    // the structural parameter is fixed after Instantiated
+    assert_eq!(enter(&mut inst), Status::Ok);
+    assert_eq!(inst.set_uint64(&[SPS], &[2]), Status::Error);
+    assert_eq!(inst.exit_initialization_mode(), Status::Ok);
+    assert_eq!(
+        inst.set_real(&[G, U_BLOCK], &[1.0, 1.0, 2.0, 3.0, 4.0]),
+        Status::Ok
+    );
+    assert_eq!(inst.do_step(0.0, 0.4), Status::Ok);
+    let mut y = [0.0; 5];
+    assert_eq!(inst.get_real(&[Y_BLOCK, Y], &mut y), Status::Ok);
+    let expect = [0.1, 0.1 + 0.2, 0.1 + 0.2 + 0.30000000000000004, 0.0];
+    assert!((y[0] - expect[0]).abs() < 1e-15 && (y[3] - 1.0).abs() < 1e-15 && y[4] == y[3]);
+    // check_step refuses before anything changes, without an error state
+    assert_eq!(inst.do_step(0.4, 2.0), Status::Error);
+    assert_eq!(inst.phase(), Phase::StepComplete);
+    // state: blocks and N saved and restored, in an instance with another N
+    let saved = inst.save_state();
+    assert_eq!(inst.do_step(0.4, 0.4), Status::Ok);
+    let mut after = [0.0; 4];
+    assert_eq!(inst.get_real(&[Y_BLOCK], &mut after), Status::Ok);
+    let (mut other, _) = instance(Version::Fmi3);
+    other.load_state(&saved).unwrap();
+    assert_eq!(other.samples_per_step(), 4);
+    assert_eq!(other.do_step(0.4, 0.4), Status::Ok);
+    let mut again = [0.0; 4];
+    assert_eq!(other.get_real(&[Y_BLOCK], &mut again), Status::Ok);
+    assert_eq!(after.map(f64::to_bits), again.map(f64::to_bits));
+    let _ = expect;
+    // FMI 2.0 exposes none of it
+    let (mut v2, _) = instance(Version::Fmi2);
+    assert_eq!(v2.set_real(&[U_BLOCK], &[1.0]), Status::Error);
+    assert_eq!(v2.set_uint64(&[SPS], &[2]), Status::Error);
 }
