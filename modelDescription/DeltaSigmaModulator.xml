@@ -46,6 +46,12 @@
         <Item name="custom" value="3" description="Coefficients or zeros/poles given in ntf_custom"/>
       </Selector>
     </Tool>
+    <Tool name="deltasigma-drive-fmi3">
+      <!-- FMI 3.0 only (fmi-build writes these into the FMI 3.0 description; the FMI 2.0 one is the file without this Tool): -->
+      <UInt64 name="samples_per_step" valueReference="36" causality="structuralParameter" variability="fixed" start="1" min="1" max="1000000" description="N: the block ports hold N values, element j for sub-interval j of the N equal sub-intervals of a step [t, t+h); with N &gt; 1 a step must be exactly N ticks, h = N/fs, starting on a tick; set in Configuration Mode or in Instantiated"/>
+      <Float64 name="v_ref_block" valueReference="37" causality="input" variability="continuous" replaces="v_ref" description="Reference voltage at each tick of the step (replaces v_ref: with samples_per_step = 1 they are one value, with more v_ref cannot be set)" unit="V" start="0"><Dimension variable="samples_per_step"/></Float64>
+      <Float64 name="v_out_block" valueReference="38" causality="output" variability="continuous" description="Output level of each tick of the step (with samples_per_step = 1: the average over the step, v_out_avg)" unit="V"><Dimension variable="samples_per_step"/></Float64>
+    </Tool>
   </VendorAnnotations>
 
   <ModelVariables>

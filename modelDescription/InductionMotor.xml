@@ -48,6 +48,16 @@
         <Item name="linearized" value="2" description="eq. (2): per-phase admittance at the parameter slip"/>
       </Selector>
     </Tool>
+    <Tool name="deltasigma-drive-fmi3">
+      <!-- FMI 3.0 only (fmi-build writes these into the FMI 3.0 description; the FMI 2.0 one is the file without this Tool): -->
+      <UInt64 name="samples_per_step" valueReference="32" causality="structuralParameter" variability="fixed" start="1" min="1" max="1000000" description="N: the block ports hold N values, element j for sub-interval j of the N equal sub-intervals of a step [t, t+h); set in Configuration Mode or in Instantiated"/>
+      <Float64 name="v_a_block" valueReference="33" causality="input" variability="continuous" replaces="v_a" description="Phase a (leg) voltage over each sub-interval of the step, held over it (replaces v_a: with samples_per_step = 1 they are one value, with more v_a cannot be set)" unit="V" start="0"><Dimension variable="samples_per_step"/></Float64>
+      <Float64 name="v_b_block" valueReference="34" causality="input" variability="continuous" replaces="v_b" description="Phase b (leg) voltage over each sub-interval of the step, held over it (replaces v_b: with samples_per_step = 1 they are one value, with more v_b cannot be set)" unit="V" start="0"><Dimension variable="samples_per_step"/></Float64>
+      <Float64 name="v_c_block" valueReference="35" causality="input" variability="continuous" replaces="v_c" description="Phase c (leg) voltage over each sub-interval of the step, held over it (replaces v_c: with samples_per_step = 1 they are one value, with more v_c cannot be set)" unit="V" start="0"><Dimension variable="samples_per_step"/></Float64>
+      <Float64 name="i_a_block" valueReference="36" causality="output" variability="continuous" description="Phase a current averaged over each sub-interval of the step" unit="A"><Dimension variable="samples_per_step"/></Float64>
+      <Float64 name="i_b_block" valueReference="37" causality="output" variability="continuous" description="Phase b current averaged over each sub-interval of the step" unit="A"><Dimension variable="samples_per_step"/></Float64>
+      <Float64 name="i_c_block" valueReference="38" causality="output" variability="continuous" description="Phase c current averaged over each sub-interval of the step" unit="A"><Dimension variable="samples_per_step"/></Float64>
+    </Tool>
   </VendorAnnotations>
 
   <ModelVariables>

@@ -36,6 +36,18 @@
 
   <DefaultExperiment startTime="0" stopTime="0.1" stepSize="1e-4"/>
 
+  <VendorAnnotations>
+    <Tool name="deltasigma-drive-fmi3">
+      <!-- FMI 3.0 only (fmi-build writes these into the FMI 3.0 description; the FMI 2.0 one is the file without this Tool): -->
+      <UInt64 name="samples_per_step" valueReference="9" causality="structuralParameter" variability="fixed" start="1" min="1" max="1000000" description="N: the block ports hold N values, element j for sub-interval j of the N equal sub-intervals of a step [t, t+h); set in Configuration Mode or in Instantiated"/>
+      <Float64 name="sample_period" valueReference="10" causality="parameter" variability="fixed" description="h/N of the first step (with samples_per_step &gt; 1): after initialization the blocks hold the first step's samples, at t_start + j sample_period; the first fmi3DoStep must have h = N sample_period" unit="s" start="1e-5" min="0"/>
+      <Float64 name="v_a_block" valueReference="11" causality="output" variability="continuous" description="Phase a voltage at the N sample times of the next step: after fmi3DoStep(t, h) at t + h + j h/N (after initialization at t_start + j sample_period)" unit="V"><Dimension variable="samples_per_step"/></Float64>
+      <Float64 name="v_b_block" valueReference="12" causality="output" variability="continuous" description="Phase b voltage at the N sample times of the next step: after fmi3DoStep(t, h) at t + h + j h/N (after initialization at t_start + j sample_period)" unit="V"><Dimension variable="samples_per_step"/></Float64>
+      <Float64 name="v_c_block" valueReference="13" causality="output" variability="continuous" description="Phase c voltage at the N sample times of the next step: after fmi3DoStep(t, h) at t + h + j h/N (after initialization at t_start + j sample_period)" unit="V"><Dimension variable="samples_per_step"/></Float64>
+      <Float64 name="v_ref_block" valueReference="14" causality="output" variability="continuous" description="Same as v_a_block" unit="V"><Dimension variable="samples_per_step"/></Float64>
+    </Tool>
+  </VendorAnnotations>
+
   <ModelVariables>
     <!-- 1 --><ScalarVariable name="amplitude" valueReference="0" causality="parameter" variability="fixed" description="Peak phase voltage (after the soft start), at least 0"><Real unit="V" start="192"/></ScalarVariable>
     <!-- 2 --><ScalarVariable name="frequency" valueReference="1" causality="parameter" variability="fixed" description="Electrical frequency (after the soft start), at least 0"><Real unit="Hz" start="50"/></ScalarVariable>

@@ -80,6 +80,21 @@ names; in FMI 3.0 read <code>fmi3EnterInitializationMode(…, startTime, …)</c
     )
 }
 
+/// A row of the variables table, `ty` the type column.
+fn variable_row(v: &crate::Variable, ty: &str) -> String {
+    format!(
+        "<tr><td><code>{}</code></td><td>{}</td><td>{}</td><td>{}</td><td>{}</td><td>{}</td><td>{}</td><td>{}</td></tr>\n",
+        escape(&v.name),
+        v.value_reference,
+        escape(ty),
+        escape(&v.causality),
+        escape(&v.variability),
+        escape(v.start.as_deref().unwrap_or("")),
+        escape(v.unit.as_deref().unwrap_or("")),
+        escape(&v.description)
+    )
+}
+
 pub fn index_html_for(
     version: FmiVersion,
     md: &ModelDescription,
@@ -99,17 +114,29 @@ pub fn index_html_for(
             (Some(lo), Some(hi)) => format!("{t} {lo}..{hi}"),
             _ => t.to_string(),
         };
-        rows.push_str(&format!(
-            "<tr><td><code>{}</code></td><td>{}</td><td>{}</td><td>{}</td><td>{}</td><td>{}</td><td>{}</td><td>{}</td></tr>\n",
-            escape(&v.name),
-            v.value_reference,
-            escape(&ty),
-            escape(&v.causality),
-            escape(&v.variability),
-            escape(v.start.as_deref().unwrap_or("")),
-            escape(v.unit.as_deref().unwrap_or("")),
-            escape(&v.description)
-        ));
+        rows.push_str(&variable_row(v, &ty));
+    }
+    if version == FmiVersion::Fmi3 {
+        for v in &md.fmi3_variables {
+            let ty = match &v.dimension {
+                Some(d) => format!("{}[{d}]", v.tag),
+                None => v.tag.clone(),
+            };
+            let row = crate::Variable {
+                name: v.name.clone(),
+                value_reference: v.value_reference,
+                var_type: VarType::Real,
+                causality: v.causality.clone(),
+                variability: v.variability.clone(),
+                start: v.start.clone(),
+                unit: v.unit.clone(),
+                declared_type: None,
+                min: None,
+                max: None,
+                description: v.description.clone(),
+            };
+            rows.push_str(&variable_row(&row, &ty));
+        }
     }
     let int = type_name(version, VarType::Integer);
     let mut enums = String::new();
@@ -128,9 +155,9 @@ pub fn index_html_for(
         enums.push_str("</ul>\n");
     }
     let (standard, usage) = match version {
-        FmiVersion::Fmi2 => (format!("FMI 2.0 co-simulation, GUID <code>{}</code>.", crate::guid(xml)), String::new()),
+        FmiVersion::Fmi2 => (format!("FMI 2.0 co-simulation, GUID <code>{}</code>.", crate::fmi2_guid(xml)), String::new()),
         FmiVersion::Fmi3 => (
-            format!("FMI 3.0 Co-Simulation, instantiationToken <code>{}</code> (the GUID of the FMI 2.0 FMU).", crate::guid(xml)),
+            format!("FMI 3.0 Co-Simulation, instantiationToken <code>{}</code> (the GUID of the FMI 2.0 FMU).", crate::instantiation_token(xml)),
             fmi3_usage(md, time_vr),
         ),
     };

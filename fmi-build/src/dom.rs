@@ -12,6 +12,8 @@ pub struct Element {
     pub children: Vec<Element>,
     /// Byte range of the content between the start and the end tag (empty for `<x/>`).
     pub inner: std::ops::Range<usize>,
+    /// Byte range of the element, tags included.
+    pub outer: std::ops::Range<usize>,
 }
 
 impl Element {
@@ -45,6 +47,7 @@ pub fn parse(xml: &str) -> Result<Element, String> {
             Event::End(_) => {
                 let mut el = stack.pop().ok_or("unbalanced end tag")?;
                 el.inner.end = before;
+                el.outer.end = after;
                 stack
                     .last_mut()
                     .ok_or("unbalanced end tag")?
@@ -68,6 +71,7 @@ pub fn parse(xml: &str) -> Result<Element, String> {
             el.attrs.push((key, value.into_owned()));
         }
         el.inner = after..after;
+        el.outer = before..after;
         if empty {
             stack.last_mut().expect("root").children.push(el);
         } else {

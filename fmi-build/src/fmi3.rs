@@ -127,7 +127,7 @@ const FALSE: Option<&[&str]> = Some(&["false"]);
 pub fn model_description(xml: &str) -> Result<String, String> {
     let md = crate::parse(xml)?;
     let root = dom::parse(xml)?;
-    let guid = crate::guid(xml);
+    let guid = crate::instantiation_token(xml);
     let mut s = String::from("<?xml version=\"1.0\" encoding=\"UTF-8\"?>\n<fmiModelDescription");
     let root_attrs = attributes(
         &root,
@@ -390,6 +390,7 @@ pub fn model_description(xml: &str) -> Result<String, String> {
             s.push_str("/>\n");
         }
     }
+    write_fmi3_variables(&mut s, &md, root.child("VendorAnnotations"))?;
     s.push_str("  </ModelVariables>\n");
 
     // ModelStructure: by value reference.
@@ -432,14 +433,36 @@ pub fn model_description(xml: &str) -> Result<String, String> {
             }
             s.push_str("/>\n");
         }
+        // the FMI-3-only outputs (block ports)
+        for v in md.fmi3_variables.iter().filter(|v| v.causality == "output") {
+            let deps = if tag == "Output" {
+                " dependencies=\"\""
+            } else {
+                ""
+            };
+            writeln!(
+                s,
+                "    <{tag} valueReference=\"{}\"{deps}/>",
+                v.value_reference
+            )
+            .unwrap();
+        }
     }
     s.push_str("  </ModelStructure>\n");
 
     // VendorAnnotations/Tool → Annotations/Annotation, content verbatim.
+    let tools: Vec<&Element> = root
+        .child("VendorAnnotations")
+        .iter()
+        .flat_map(|va| va.children.iter())
+        .filter(|t| t.attr("name") != Some(crate::FMI3_TOOL))
+        .collect();
     if let Some(va) = root.child("VendorAnnotations") {
         only_children(va, "VendorAnnotations", &["Tool"])?;
+    }
+    if !tools.is_empty() {
         s.push_str("\n  <Annotations>\n");
-        for tool in &va.children {
+        for tool in tools {
             let a = attributes(
                 tool,
                 "VendorAnnotations/Tool",
@@ -453,6 +476,57 @@ pub fn model_description(xml: &str) -> Result<String, String> {
     }
     s.push_str("</fmiModelDescription>\n");
     Ok(s)
+}
+
+/// The variables of the FMI-3-only section ([`crate::FMI3_TOOL`]), as FMI 3.0 elements: the
+/// `Dimension` by value reference, the vendor attribute `replaces` left out (the description
+/// says it).
+fn write_fmi3_variables(
+    s: &mut String,
+    md: &crate::ModelDescription,
+    va: Option<&Element>,
+) -> Result<(), String> {
+    let Some(tool) = va
+        .into_iter()
+        .flat_map(|va| va.children.iter())
+        .find(|t| t.attr("name") == Some(crate::FMI3_TOOL))
+    else {
+        return Ok(());
+    };
+    for (el, v) in tool.children.iter().zip(&md.fmi3_variables) {
+        let whose = format!("variable {}", v.name);
+        let a = attributes(
+            el,
+            &whose,
+            &[
+                ("name", Map::Keep),
+                ("valueReference", Map::Keep),
+                ("causality", Map::Keep),
+                ("variability", Map::Keep),
+                ("description", Map::Text),
+                ("unit", Map::Keep),
+                ("start", Map::Keep),
+                ("min", Map::Keep),
+                ("max", Map::Keep),
+                ("replaces", Map::Drop(None)),
+            ],
+        )?;
+        write!(s, "    <{}", el.name).unwrap();
+        write_attrs(s, &a);
+        match &v.dimension {
+            Some(d) => {
+                let vr = md
+                    .fmi3_variables
+                    .iter()
+                    .find(|p| &p.name == d)
+                    .map(|p| p.value_reference)
+                    .ok_or_else(|| format!("{whose}: no variable {d}"))?;
+                writeln!(s, "><Dimension valueReference=\"{vr}\"/></{}>", el.name).unwrap();
+            }
+            None => s.push_str("/>\n"),
+        }
+    }
+    Ok(())
 }
 
 #[cfg(test)]
@@ -492,10 +566,10 @@ mod tests {
             assert_eq!(v3.attr("fmiVersion"), Some("3.0"));
             assert_eq!(
                 v3.attr("instantiationToken"),
-                Some(crate::guid(&xml).as_str())
+                Some(crate::instantiation_token(&xml).as_str())
             );
             let vars = &v3.child("ModelVariables").unwrap().children;
-            assert_eq!(vars.len(), md.variables.len() + 1);
+            assert_eq!(vars.len(), md.variables.len() + 1 + md.fmi3_variables.len());
             assert_eq!(vars[0].attr("causality"), Some("independent"));
             for (a, b) in md.variables.iter().zip(&vars[1..]) {
                 assert_eq!(b.attr("name"), Some(a.name.as_str()));
@@ -517,7 +591,9 @@ mod tests {
                 .unwrap()
                 .children_named("Output")
                 .count();
-            assert_eq!(outputs, md.outputs.len());
+            let block_outputs = md.fmi3_variables.iter().filter(|v| v.causality == "output");
+            assert_eq!(outputs, md.outputs.len() + block_outputs.count());
+            assert!(!out.contains(crate::FMI3_TOOL) && !out.contains("replaces="));
         }
     }
 

@@ -50,6 +50,33 @@ pub struct Variable {
     pub description: String,
 }
 
+/// The vendor annotation tool whose content only the FMI 3.0 description has: FMI 3.0
+/// variables (the structural parameter `samples_per_step`, Float64 block ports with a
+/// `<Dimension variable=".."/>`, FMI-3-only scalars) with value references above `time`'s, so
+/// that every value reference of the FMI 2.0 description stays. The FMI 2.0 description is
+/// the source without this `Tool` ([`fmi2_source`]), byte for byte the file as it was before.
+pub const FMI3_TOOL: &str = "deltasigma-drive-fmi3";
+
+/// A variable of the FMI-3-only section.
+#[derive(Clone, Debug, Default)]
+pub struct Fmi3Variable {
+    /// `UInt64` (the structural parameter) or `Float64`.
+    pub tag: String,
+    pub name: String,
+    pub value_reference: u32,
+    pub causality: String,
+    pub variability: String,
+    pub start: Option<String>,
+    pub min: Option<String>,
+    pub max: Option<String>,
+    pub unit: Option<String>,
+    pub description: String,
+    /// The structural parameter whose value is the array's size.
+    pub dimension: Option<String>,
+    /// The FMI 2.0 scalar input this block input replaces (vendor attribute `replaces`).
+    pub replaces: Option<String>,
+}
+
 #[derive(Clone, Debug, Default)]
 pub struct ModelDescription {
     pub model_name: String,
@@ -63,6 +90,184 @@ pub struct ModelDescription {
     /// 1-based indices listed in ModelStructure/Outputs and /InitialUnknowns.
     pub outputs: Vec<usize>,
     pub initial_unknowns: Vec<usize>,
+    /// The FMI-3-only variables ([`FMI3_TOOL`]), in source order.
+    pub fmi3_variables: Vec<Fmi3Variable>,
+}
+
+/// The source XML without the FMI-3-only [`FMI3_TOOL`] (and without `VendorAnnotations` if
+/// that was its only tool), each removed with its lines: the FMI 2.0 description's text.
+pub fn fmi2_source(xml: &str) -> String {
+    let Ok(root) = dom::parse(xml) else {
+        return xml.to_string();
+    };
+    let Some(va) = root.child("VendorAnnotations") else {
+        return xml.to_string();
+    };
+    let tools: Vec<&dom::Element> = va.children_named("Tool").collect();
+    let Some(tool) = tools.iter().find(|t| t.attr("name") == Some(FMI3_TOOL)) else {
+        return xml.to_string();
+    };
+    let only = tools.len() == 1;
+    let outer = if only { &va.outer } else { &tool.outer };
+    let mut start = outer.start;
+    while start > 0 && matches!(xml.as_bytes()[start - 1], b' ' | b'\t') {
+        start -= 1;
+    }
+    let mut end = outer.end;
+    if xml[end..].starts_with('\n') {
+        end += 1;
+    }
+    if only && xml[..start].ends_with("\n\n") {
+        start -= 1; // the blank line before VendorAnnotations
+    }
+    format!("{}{}", &xml[..start], &xml[end..])
+}
+
+/// The GUID of the FMI 2.0 FMU: that of its description's text, [`fmi2_source`].
+pub fn fmi2_guid(xml: &str) -> String {
+    guid(&fmi2_source(xml))
+}
+
+/// The FMI 3.0 instantiationToken: the GUID (SPEC §10), the same binary serving both.
+pub fn instantiation_token(xml: &str) -> String {
+    fmi2_guid(xml)
+}
+
+/// Reads the [`FMI3_TOOL`] section.
+fn parse_fmi3(root: &dom::Element, md: &mut ModelDescription) -> Result<(), String> {
+    let tools = root
+        .children_named("VendorAnnotations")
+        .flat_map(|va| va.children_named("Tool"))
+        .filter(|t| t.attr("name") == Some(FMI3_TOOL));
+    for tool in tools {
+        for el in &tool.children {
+            let a = |k: &str| el.attr(k).map(str::to_string);
+            let name =
+                a("name").ok_or_else(|| format!("{FMI3_TOOL}: <{}> without name", el.name))?;
+            if !matches!(el.name.as_str(), "UInt64" | "Float64") {
+                return Err(format!(
+                    "{FMI3_TOOL}: {name}: only UInt64 and Float64 variables"
+                ));
+            }
+            let dims: Vec<&dom::Element> = el.children_named("Dimension").collect();
+            if dims.len() > 1 || el.children.len() != dims.len() {
+                return Err(format!(
+                    "{name}: at most one <Dimension variable=\"..\"/> inside"
+                ));
+            }
+            md.fmi3_variables.push(Fmi3Variable {
+                tag: el.name.clone(),
+                value_reference: a("valueReference")
+                    .and_then(|v| v.parse().ok())
+                    .ok_or_else(|| format!("{name}: bad valueReference"))?,
+                causality: a("causality").unwrap_or_else(|| "local".into()),
+                variability: a("variability").unwrap_or_else(|| "continuous".into()),
+                start: a("start"),
+                min: a("min"),
+                max: a("max"),
+                unit: a("unit"),
+                description: a("description").unwrap_or_default(),
+                dimension: match dims.first() {
+                    Some(d) => Some(
+                        d.attr("variable")
+                            .ok_or_else(|| format!("{name}: Dimension without variable"))?
+                            .to_string(),
+                    ),
+                    None => None,
+                },
+                replaces: a("replaces"),
+                name,
+            });
+        }
+    }
+    Ok(())
+}
+
+/// The FMI-3-only variables are consistent: value references above `time`'s and unique, one
+/// UInt64 structural parameter (fixed, with start/min/max), arrays sized by it (inputs with a
+/// start value, replacing an FMI 2.0 Real input of the same unit), Float64 scalar parameters.
+fn check_fmi3(md: &ModelDescription) -> Result<(), String> {
+    let time_vr = time_value_reference(md);
+    let mut seen = HashSet::new();
+    let sps: Vec<&Fmi3Variable> = md
+        .fmi3_variables
+        .iter()
+        .filter(|v| v.tag == "UInt64")
+        .collect();
+    if sps.len() > 1 {
+        return Err(format!("{FMI3_TOOL}: at most one structural parameter"));
+    }
+    for v in &md.fmi3_variables {
+        let n = &v.name;
+        if v.value_reference <= time_vr || !seen.insert(v.value_reference) {
+            return Err(format!(
+                "{n}: valueReference {} must be unique and above time's {time_vr}",
+                v.value_reference
+            ));
+        }
+        if md.variables.iter().any(|w| &w.name == n) {
+            return Err(format!("{n}: also an FMI 2.0 variable"));
+        }
+        if let Some(u) = &v.unit {
+            if !md.units.contains(u) {
+                return Err(format!("{n}: unit {u} not in UnitDefinitions"));
+            }
+        }
+        let num = |x: &Option<String>| x.as_deref().and_then(|s| s.parse::<u64>().ok());
+        match (v.tag.as_str(), &v.dimension) {
+            ("UInt64", _) => {
+                if v.causality != "structuralParameter"
+                    || v.variability != "fixed"
+                    || v.dimension.is_some()
+                {
+                    return Err(format!(
+                        "{n}: a UInt64 must be a scalar structuralParameter, fixed"
+                    ));
+                }
+                let (Some(s), Some(lo), Some(hi)) = (num(&v.start), num(&v.min), num(&v.max))
+                else {
+                    return Err(format!("{n}: start, min and max required"));
+                };
+                if !(1 <= lo && lo <= s && s <= hi) {
+                    return Err(format!("{n}: need 1 <= min <= start <= max"));
+                }
+            }
+            (_, Some(d)) => {
+                if sps.first().map(|p| &p.name) != Some(d) {
+                    return Err(format!(
+                        "{n}: Dimension variable {d} is not the structural parameter"
+                    ));
+                }
+                if !matches!(v.causality.as_str(), "input" | "output")
+                    || v.variability != "continuous"
+                {
+                    return Err(format!("{n}: a block port is a continuous input or output"));
+                }
+                if (v.causality == "input") != v.start.is_some() {
+                    return Err(format!("{n}: start value required exactly for inputs"));
+                }
+                if let Some(r) = &v.replaces {
+                    let ok = md.variables.iter().any(|w| {
+                        &w.name == r
+                            && w.causality == "input"
+                            && w.var_type == VarType::Real
+                            && w.unit == v.unit
+                    });
+                    if !ok || v.causality != "input" {
+                        return Err(format!("{n}: replaces {r}, which must be a Real input of the same unit (and {n} an input)"));
+                    }
+                }
+            }
+            (_, None) => {
+                if v.causality != "parameter" || v.start.is_none() || v.replaces.is_some() {
+                    return Err(format!(
+                        "{n}: an FMI-3-only scalar must be a Float64 parameter with a start value"
+                    ));
+                }
+            }
+        }
+    }
+    Ok(())
 }
 
 /// Parses a modelDescription.xml (FMI 2.0, co-simulation) and checks its consistency.
@@ -162,7 +367,9 @@ pub fn parse(xml: &str) -> Result<ModelDescription, String> {
     };
     md.outputs = indices("Outputs")?;
     md.initial_unknowns = indices("InitialUnknowns")?;
+    parse_fmi3(&root, &mut md)?;
     check(&md)?;
+    check_fmi3(&md)?;
     Ok(md)
 }
 
@@ -314,9 +521,10 @@ pub fn time_value_reference(md: &ModelDescription) -> u32 {
     fmi_export::core::independent_value_reference(&vrs)
 }
 
-/// The FMI 2.0 XML as packaged into the .fmu: the placeholder replaced by the GUID.
+/// The FMI 2.0 XML as packaged into the .fmu: [`fmi2_source`], the placeholder replaced by
+/// the GUID.
 pub fn packaged_xml(xml: &str) -> String {
-    xml.replace(GUID_PLACEHOLDER, &guid(xml))
+    fmi2_source(xml).replace(GUID_PLACEHOLDER, &fmi2_guid(xml))
 }
 
 fn const_name(name: &str) -> String {
@@ -345,7 +553,13 @@ pub fn generate_rust(md: &ModelDescription, xml: &str) -> String {
         md.model_identifier
     )
     .unwrap();
-    writeln!(s, "pub const GUID: &str = {:?};", guid(xml)).unwrap();
+    writeln!(s, "pub const GUID: &str = {:?};", fmi2_guid(xml)).unwrap();
+    writeln!(
+        s,
+        "pub const INSTANTIATION_TOKEN: &str = {:?};",
+        instantiation_token(xml)
+    )
+    .unwrap();
     writeln!(
         s,
         "pub const LOG_CATEGORIES: &[&str] = &{:?};",
@@ -402,16 +616,20 @@ pub fn generate_rust(md: &ModelDescription, xml: &str) -> String {
         .unwrap();
     }
     writeln!(s, "];").unwrap();
+    write_blocks(&mut s, md);
     writeln!(s, "/// Value references, named after the variables.").unwrap();
     writeln!(s, "#[allow(dead_code)]\npub mod vr {{").unwrap();
-    for v in &md.variables {
-        writeln!(
-            s,
-            "    pub const {}: u32 = {};",
-            const_name(&v.name),
-            v.value_reference
+    for (name, vr) in md
+        .variables
+        .iter()
+        .map(|v| (&v.name, v.value_reference))
+        .chain(
+            md.fmi3_variables
+                .iter()
+                .map(|v| (&v.name, v.value_reference)),
         )
-        .unwrap();
+    {
+        writeln!(s, "    pub const {}: u32 = {vr};", const_name(name)).unwrap();
     }
     writeln!(s, "}}").unwrap();
     for (name, sel) in &md.selectors {
@@ -422,6 +640,76 @@ pub fn generate_rust(md: &ModelDescription, xml: &str) -> String {
         writeln!(s, "}}").unwrap();
     }
     s
+}
+
+/// `BLOCKS`: the FMI-3-only section as the layer's [`fmi_export::Blocks`].
+fn write_blocks(s: &mut String, md: &ModelDescription) {
+    let var = |v: &Fmi3Variable| {
+        let causality = match v.causality.as_str() {
+            "input" => "Input",
+            "output" => "Output",
+            _ => "Parameter",
+        };
+        let variability = if v.variability == "fixed" {
+            "Fixed"
+        } else {
+            "Continuous"
+        };
+        let start = match &v.start {
+            Some(x) => format!(
+                "Some(fmi_export::Start::Real({:?}))",
+                x.parse::<f64>().expect("Float64 start")
+            ),
+            None => "None".into(),
+        };
+        format!(
+            "fmi_export::Variable {{ name: {:?}, vr: {}, ty: fmi_export::VarType::Real, causality: fmi_export::Causality::{causality}, variability: fmi_export::Variability::{variability}, start: {start} }}",
+            v.name, v.value_reference
+        )
+    };
+    writeln!(
+        s,
+        "pub const BLOCKS: fmi_export::Blocks = fmi_export::Blocks {{"
+    )
+    .unwrap();
+    match md.fmi3_variables.iter().find(|v| v.tag == "UInt64") {
+        Some(p) => {
+            let n =
+                |x: &Option<String>| x.as_deref().unwrap_or("1").parse::<u64>().expect("UInt64");
+            writeln!(
+                s,
+                "    samples_per_step: Some(fmi_export::StructuralParameter {{ name: {:?}, vr: {}, start: {}, min: {}, max: {} }}),",
+                p.name, p.value_reference, n(&p.start), n(&p.min), n(&p.max)
+            )
+            .unwrap();
+        }
+        None => writeln!(s, "    samples_per_step: None,").unwrap(),
+    }
+    writeln!(s, "    ports: &[").unwrap();
+    for v in md.fmi3_variables.iter().filter(|v| v.dimension.is_some()) {
+        let scalar = v
+            .replaces
+            .as_ref()
+            .and_then(|r| md.variables.iter().find(|w| &w.name == r))
+            .map_or("None".to_string(), |w| {
+                format!("Some({})", w.value_reference)
+            });
+        writeln!(
+            s,
+            "        fmi_export::BlockPort {{ var: {}, scalar: {scalar} }},",
+            var(v)
+        )
+        .unwrap();
+    }
+    writeln!(s, "    ],\n    fmi3_variables: &[").unwrap();
+    for v in md
+        .fmi3_variables
+        .iter()
+        .filter(|v| v.dimension.is_none() && v.tag == "Float64")
+    {
+        writeln!(s, "        {},", var(v)).unwrap();
+    }
+    writeln!(s, "    ],\n}};").unwrap();
 }
 
 /// For an FMU crate's build.rs: parse `../modelDescription/<name>.xml`, fail the build on any
@@ -467,10 +755,49 @@ mod tests {
     #[test]
     fn guid_changes_with_the_text_and_is_substituted() {
         let xml = source("InductionMotor");
-        let g = guid(&xml);
+        let g = fmi2_guid(&xml);
         assert_eq!(g.len(), 38);
-        assert_ne!(g, guid(&xml.replace("17.7", "17.8")));
+        assert_ne!(g, fmi2_guid(&xml.replace("17.7", "17.8")));
         assert!(packaged_xml(&xml).contains(&format!("guid=\"{g}\"")));
+    }
+
+    #[test]
+    fn the_fmi2_description_is_the_source_without_the_fmi3_section() {
+        // The GUIDs of the FMI 2.0 FMUs before the FMI-3-only section existed: the FMI 2.0
+        // text is byte for byte what it was.
+        for (name, guid) in [
+            (
+                "DeltaSigmaModulator",
+                "{f48d899d-54df-5d20-8f29-9120aefa2392}",
+            ),
+            ("InductionMotor", "{676de43a-7518-c256-abdb-83beaf48bee7}"),
+            ("ThreePhaseSource", "{4472f5fe-2777-79c9-a3a9-83d12b3c96f7}"),
+        ] {
+            let xml = source(name);
+            assert_eq!(fmi2_guid(&xml), guid, "{name}");
+            assert!(!packaged_xml(&xml).contains(FMI3_TOOL));
+            assert_eq!(instantiation_token(&xml), guid);
+            let md = parse(&xml).unwrap();
+            assert_eq!(md.fmi3_variables[0].name, "samples_per_step");
+            let md2 = parse(&fmi2_source(&xml)).unwrap();
+            assert!(md2.fmi3_variables.is_empty());
+            assert_eq!(md2.variables.len(), md.variables.len());
+        }
+    }
+
+    #[test]
+    fn fmi3_section_is_checked() {
+        let xml = source("DeltaSigmaModulator");
+        let low = xml.replace(
+            r#"name="v_out_block" valueReference="38""#,
+            r#"name="v_out_block" valueReference="3""#,
+        );
+        assert!(parse(&low).unwrap_err().contains("above time's"));
+        let wrong = xml.replace(r#"replaces="v_ref""#, r#"replaces="v_out""#);
+        assert!(parse(&wrong).unwrap_err().contains("replaces v_out"));
+        let rs = generate_rust(&parse(&xml).unwrap(), &xml);
+        assert!(rs.contains("pub const SAMPLES_PER_STEP: u32 = 36;"));
+        assert!(rs.contains("scalar: Some(26)"));
     }
 
     #[test]

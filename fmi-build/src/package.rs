@@ -24,11 +24,13 @@ impl FmiVersion {
 
 /// The packaged `modelDescription.xml` of `version` (GUID substituted).
 pub fn model_description(version: FmiVersion, source_xml: &str) -> Result<String, String> {
-    let xml = match version {
-        FmiVersion::Fmi2 => source_xml.to_string(),
-        FmiVersion::Fmi3 => crate::fmi3::model_description(source_xml)?,
-    };
-    Ok(xml.replace(crate::GUID_PLACEHOLDER, &crate::guid(source_xml)))
+    Ok(match version {
+        FmiVersion::Fmi2 => crate::packaged_xml(source_xml),
+        FmiVersion::Fmi3 => crate::fmi3::model_description(source_xml)?.replace(
+            crate::GUID_PLACEHOLDER,
+            &crate::instantiation_token(source_xml),
+        ),
+    })
 }
 
 /// Writes `out` with `modelDescription.xml`, `binaries/<platform>/<id>.so` and
