@@ -519,6 +519,15 @@ fn check_every_function_in_every_state<F: Copy + std::fmt::Debug>(
         }
         for s in STATES {
             for &f in api.funcs {
+                // Configuration Mode and the UInt64 structural parameter of the FMI 3.0 block
+                // ports: checked in every state by the core's table tests and at the C ABI by
+                // tests/blocks.rs (this table has no Configuration Mode state).
+                if matches!(
+                    format!("{f:?}").as_str(),
+                    "EnterConfigurationMode" | "ExitConfigurationMode" | "GetUInt64" | "SetUInt64"
+                ) {
+                    continue;
+                }
                 let (inst, log) = lib.instantiate("table", kind.guid(), false);
                 let inst = inst.unwrap();
                 drive(kind, &*inst, s);
@@ -1264,7 +1273,12 @@ fn invalid_value_references_are_refused_naming_them() {
                 .unwrap()
                 .name;
             // One past the variables: in FMI 3.0 `time` comes first.
-            let past = kind.variables_in(v).len() as u32;
+            let past = kind.variables_in(v).len() as u32
+                + if v == FmiVersion::Fmi3 {
+                    kind.blocks().ports.len() as u32 + 1 // the block ports, samples_per_step
+                } else {
+                    0
+                };
             for bad in [9999u32, u32::MAX, past] {
                 assert_eq!(inst.get_real(&[bad]), Err(ERROR));
                 assert_eq!(

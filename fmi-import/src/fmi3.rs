@@ -296,6 +296,37 @@ impl Instance<'_> {
         // SAFETY: arrays of equal length.
         unsafe { (self.lib.f.set_float64)(self.c, vr.as_ptr(), vr.len(), v.as_ptr(), v.len()) }
     }
+    /// fmi3SetFloat64 with arrays among the variables: `v` holds all their values (nValues
+    /// = `v.len()`, checked by the FMU).
+    pub fn set_float64s(&self, vr: &[u32], v: &[f64]) -> i32 {
+        // SAFETY: arrays of the given lengths.
+        unsafe { (self.lib.f.set_float64)(self.c, vr.as_ptr(), vr.len(), v.as_ptr(), v.len()) }
+    }
+    /// fmi3GetFloat64 of `n_values` values (arrays among the variables).
+    pub fn get_float64s(&self, vr: &[u32], n_values: usize) -> Result<Vec<f64>, i32> {
+        let mut v = vec![0.0; n_values];
+        // SAFETY: arrays of the given lengths.
+        let s = unsafe {
+            (self.lib.f.get_float64)(self.c, vr.as_ptr(), vr.len(), v.as_mut_ptr(), v.len())
+        };
+        if s <= WARNING {
+            Ok(v)
+        } else {
+            Err(s)
+        }
+    }
+    pub fn set_uint64(&self, vr: &[u32], v: &[u64]) -> i32 {
+        // SAFETY: arrays of the given lengths.
+        unsafe { (self.lib.f.set_uint64)(self.c, vr.as_ptr(), vr.len(), v.as_ptr(), v.len()) }
+    }
+    pub fn enter_configuration_mode(&self) -> i32 {
+        // SAFETY: live instance.
+        unsafe { (self.lib.f.enter_configuration_mode)(self.c) }
+    }
+    pub fn exit_configuration_mode(&self) -> i32 {
+        // SAFETY: live instance.
+        unsafe { (self.lib.f.exit_configuration_mode)(self.c) }
+    }
     pub fn get_real(&self, vr: &[u32]) -> Result<Vec<f64>, i32> {
         let mut v = vec![0.0; vr.len()];
         // SAFETY: arrays of equal length.

@@ -12,7 +12,7 @@ use fmi_export::{CoSimModel, Context, StateReader, StateWriter};
 mod md {
     include!(concat!(env!("OUT_DIR"), "/model_description.rs"));
 }
-pub use md::{ntfdesign, vr, GUID, MODEL_IDENTIFIER, VARIABLES};
+pub use md::{ntfdesign, vr, GUID, INSTANTIATION_TOKEN, MODEL_IDENTIFIER, VARIABLES};
 
 /// Largest number of quantizer levels (beyond it a ΔΣ modulator is pointless).
 const MAX_LEVELS: i32 = 1 << 20;
@@ -58,6 +58,10 @@ pub struct DeltaSigmaModulator {
     switch_count: u64,
     /// Simulated time since the start, to the end of the last step.
     elapsed: f64,
+    /// FMI 3.0 block ports (N = samples_per_step elements): the reference at each tick of a
+    /// step and the level of each tick (with N = 1: v_ref and the step average v_out_avg).
+    v_ref_block: Vec<f64>,
+    v_out_block: Vec<f64>,
 }
 
 /// Index of the first tick at or after the end of a step, `x` = (t + h − t_start)·fs: x
@@ -172,6 +176,8 @@ impl CoSimModel for DeltaSigmaModulator {
     const GUID: &'static str = md::GUID;
     const VARIABLES: &'static [fmi_export::Variable] = md::VARIABLES;
     const LOG_CATEGORIES: &'static [&'static str] = md::LOG_CATEGORIES;
+    const BLOCKS: fmi_export::Blocks = md::BLOCKS;
+    const INSTANTIATION_TOKEN: &'static str = md::INSTANTIATION_TOKEN;
 
     fn new() -> Self {
         DeltaSigmaModulator {
@@ -198,7 +204,47 @@ impl CoSimModel for DeltaSigmaModulator {
             level: 0.0,
             switch_count: 0,
             elapsed: 0.0,
+            v_ref_block: vec![0.0],
+            v_out_block: vec![0.0],
         }
+    }
+
+    fn resize_blocks(&mut self, n: usize) {
+        self.v_ref_block = vec![0.0; n];
+        self.v_out_block = vec![0.0; n];
+    }
+
+    fn block(&self, r: u32) -> &[f64] {
+        match r {
+            vr::V_REF_BLOCK => &self.v_ref_block,
+            _ => &self.v_out_block,
+        }
+    }
+
+    fn block_mut(&mut self, r: u32) -> &mut [f64] {
+        match r {
+            vr::V_REF_BLOCK => &mut self.v_ref_block,
+            _ => &mut self.v_out_block,
+        }
+    }
+
+    /// With N = samples_per_step > 1 a step is exactly N ticks from a tick: h = N/fs.
+    fn check_step(&self, ctx: &Context, t: f64, h: f64) -> Result<(), String> {
+        let n = self.v_ref_block.len() as u64;
+        if n == 1 {
+            return Ok(());
+        }
+        let fs = self.design.ctx.fs;
+        let x0 = (t - ctx.start_time) * fs;
+        let ticks = tick_end((t + h - ctx.start_time) * fs).saturating_sub(self.next_tick);
+        if (x0 - self.next_tick as f64).abs() >= TICK_TOLERANCE || ticks != n {
+            return Err(format!(
+                "samples_per_step = {n} needs a step of exactly {n} clock ticks from a tick (communicationStepSize = samples_per_step/fs = {} s), got communicationStepSize {h} s from t = {t} s ({ticks} ticks from tick {})",
+                n as f64 / fs,
+                self.next_tick
+            ));
+        }
+        Ok(())
     }
 
     // The modulator's own variables first (v_ref and the outputs pass every step), then the
@@ -341,6 +387,7 @@ impl CoSimModel for DeltaSigmaModulator {
         self.level = 0.0;
         self.switch_count = 0;
         self.elapsed = 0.0;
+        self.v_out_block.fill(0.0);
         ctx.info(&format!(
             "NTF {}: peak gain {:.6}, noise gain {:.6e}, predicted SNR {:.3} dB",
             self.ntf_json, self.ntf_peak_gain, self.noise_gain, self.predicted_snr_db
@@ -398,6 +445,8 @@ impl CoSimModel for DeltaSigmaModulator {
         }
         let scale = (self.levels - 1) as f64;
         let u = self.v_ref / self.v_full_scale * scale;
+        // With N > 1 (check_step: exactly N ticks) tick j of the step takes v_ref_block[j].
+        let block = self.v_ref_block.len() > 1;
         let first = self.next_tick;
         let level_before = self.level;
         // The first tick ever has no predecessor: NaN compares unequal, and is discounted below.
@@ -405,7 +454,15 @@ impl CoSimModel for DeltaSigmaModulator {
         let (mut sum, mut switches) = (0.0, 0u64);
         let mut y_peak = self.y_peak;
         while self.next_tick < end {
-            let (q, y) = m.tick(u);
+            let j = (self.next_tick - first) as usize;
+            let (q, y) = if block {
+                m.tick(self.v_ref_block[j] / self.v_full_scale * scale)
+            } else {
+                m.tick(u)
+            };
+            if block {
+                self.v_out_block[j] = q * self.v_full_scale / scale;
+            }
             switches += (q != prev) as u64;
             prev = q;
             sum += q;
@@ -424,7 +481,7 @@ impl CoSimModel for DeltaSigmaModulator {
                         "overload at t = {}: |y| = {ya:.3} exceeds the stability bound {:.3} (v_ref = {} V); the loop filter is reset on each overload",
                         ctx.start_time + (self.next_tick - 1) as f64 / fs,
                         self.y_bound,
-                        self.v_ref
+                        if block { self.v_ref_block[j] } else { self.v_ref }
                     ));
                 }
             }
@@ -435,6 +492,7 @@ impl CoSimModel for DeltaSigmaModulator {
         if ticks == 0 {
             // No tick in the step: the level in force holds throughout.
             self.v_out_avg = self.v_out();
+            self.v_out_block[0] = self.v_out_avg;
             return Ok(());
         }
         if first == 0 {
@@ -451,6 +509,9 @@ impl CoSimModel for DeltaSigmaModulator {
             x1 - end as f64,
         ) * self.v_full_scale
             / scale;
+        if !block {
+            self.v_out_block[0] = self.v_out_avg;
+        }
         Ok(())
     }
 

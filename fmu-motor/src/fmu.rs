@@ -10,7 +10,7 @@ use fmi_export::{CoSimModel, Context, StateReader, StateWriter};
 mod md {
     include!(concat!(env!("OUT_DIR"), "/model_description.rs"));
 }
-pub use md::{motormodel, vr, GUID, MODEL_IDENTIFIER, VARIABLES};
+pub use md::{motormodel, vr, GUID, INSTANTIATION_TOKEN, MODEL_IDENTIFIER, VARIABLES};
 
 /// Bound on the work of one fmi2DoStep of the nonlinear model, so that an absurd step size
 /// fails instead of hanging.
@@ -40,6 +40,10 @@ pub struct InductionMotor {
     w_m: f64,
     torque: f64,
     sim: Option<Sim>,
+    /// FMI 3.0 block ports (N = samples_per_step elements): the phase voltages held over each
+    /// sub-interval of a step, the phase currents averaged over each.
+    v_block: [Vec<f64>; 3],
+    i_block: [Vec<f64>; 3],
 }
 
 impl InductionMotor {
@@ -98,6 +102,8 @@ impl CoSimModel for InductionMotor {
     const GUID: &'static str = md::GUID;
     const VARIABLES: &'static [fmi_export::Variable] = md::VARIABLES;
     const LOG_CATEGORIES: &'static [&'static str] = md::LOG_CATEGORIES;
+    const BLOCKS: fmi_export::Blocks = md::BLOCKS;
+    const INSTANTIATION_TOKEN: &'static str = md::INSTANTIATION_TOKEN;
 
     fn new() -> Self {
         InductionMotor {
@@ -117,6 +123,35 @@ impl CoSimModel for InductionMotor {
             w_m: 0.0,
             torque: 0.0,
             sim: None,
+            v_block: [vec![0.0], vec![0.0], vec![0.0]],
+            i_block: [vec![0.0], vec![0.0], vec![0.0]],
+        }
+    }
+
+    fn resize_blocks(&mut self, n: usize) {
+        self.v_block = std::array::from_fn(|_| vec![0.0; n]);
+        self.i_block = std::array::from_fn(|_| vec![0.0; n]);
+    }
+
+    fn block(&self, r: u32) -> &[f64] {
+        match r {
+            vr::V_A_BLOCK => &self.v_block[0],
+            vr::V_B_BLOCK => &self.v_block[1],
+            vr::V_C_BLOCK => &self.v_block[2],
+            vr::I_A_BLOCK => &self.i_block[0],
+            vr::I_B_BLOCK => &self.i_block[1],
+            _ => &self.i_block[2],
+        }
+    }
+
+    fn block_mut(&mut self, r: u32) -> &mut [f64] {
+        match r {
+            vr::V_A_BLOCK => &mut self.v_block[0],
+            vr::V_B_BLOCK => &mut self.v_block[1],
+            vr::V_C_BLOCK => &mut self.v_block[2],
+            vr::I_A_BLOCK => &mut self.i_block[0],
+            vr::I_B_BLOCK => &mut self.i_block[1],
+            _ => &mut self.i_block[2],
         }
     }
 
@@ -260,6 +295,9 @@ impl CoSimModel for InductionMotor {
         };
         self.sim = Some(sim);
         self.update_outputs(None);
+        for (b, i) in self.i_block.iter_mut().zip(self.i_abc) {
+            b.fill(i);
+        }
         ctx.info(&format!(
             "{} motor ready{}",
             if self.model == motormodel::NONLINEAR {
@@ -285,10 +323,40 @@ impl CoSimModel for InductionMotor {
                 physics::MAX_SUBSTEP
             ));
         }
-        let out = match &mut self.sim {
-            Some(Sim::Nonlinear(m)) => m.step(self.v_abc, self.load_torque, h),
-            Some(Sim::Linearized(m)) => m.step(self.v_abc, h),
-            None => return Err("not initialized".into()),
+        let n = self.v_block[0].len();
+        let out = if n == 1 {
+            let out = match &mut self.sim {
+                Some(Sim::Nonlinear(m)) => m.step(self.v_abc, self.load_torque, h),
+                Some(Sim::Linearized(m)) => m.step(self.v_abc, h),
+                None => return Err("not initialized".into()),
+            };
+            for (b, i) in self.i_block.iter_mut().zip(out.i_abc_avg) {
+                b[0] = i;
+            }
+            out
+        } else {
+            // N sub-intervals of h/N, each with its voltages held; the step mean is the mean of
+            // the sub-interval means (equal lengths).
+            let sub = h / n as f64;
+            let mut sum = [0.0; 3];
+            let mut last = [0.0; 3];
+            for j in 0..n {
+                let v = [self.v_block[0][j], self.v_block[1][j], self.v_block[2][j]];
+                let o = match &mut self.sim {
+                    Some(Sim::Nonlinear(m)) => m.step(v, self.load_torque, sub),
+                    Some(Sim::Linearized(m)) => m.step(v, sub),
+                    None => return Err("not initialized".into()),
+                };
+                for ((b, s), i) in self.i_block.iter_mut().zip(&mut sum).zip(o.i_abc_avg) {
+                    b[j] = i;
+                    *s += i;
+                }
+                last = o.i_abc;
+            }
+            StepOutput {
+                i_abc: last,
+                i_abc_avg: sum.map(|s| s / n as f64),
+            }
         };
         self.update_outputs(Some(out));
         if self

@@ -12,12 +12,16 @@ use fmi_export::{CoSimModel, Context, StateReader, StateWriter};
 mod md {
     include!(concat!(env!("OUT_DIR"), "/model_description.rs"));
 }
-pub use md::{vr, GUID, MODEL_IDENTIFIER, VARIABLES};
+pub use md::{vr, GUID, INSTANTIATION_TOKEN, MODEL_IDENTIFIER, VARIABLES};
 
 pub struct ThreePhaseSource {
     waveform: Waveform,
     /// [v_a, v_b, v_c] at the current communication point; `v_ref` is `v_abc[0]`.
     v_abc: [f64; 3],
+    /// FMI 3.0: h/N of the first step, and the block ports (N = samples_per_step elements):
+    /// the voltages at the N sample times of the next step; `v_ref_block` is `blocks[0]`.
+    sample_period: f64,
+    blocks: [Vec<f64>; 3],
 }
 
 impl ThreePhaseSource {
@@ -34,6 +38,27 @@ impl ThreePhaseSource {
         self.v_abc = v;
         Ok(())
     }
+
+    /// The blocks: the voltages at τ0 + j·dt, j = 0 … N−1 (element 0 is the scalars' value).
+    fn evaluate_blocks(&mut self, tau0: f64, dt: f64) -> Result<(), String> {
+        let n = self.blocks[0].len();
+        for (k, x) in self.v_abc.iter().enumerate() {
+            self.blocks[k][0] = *x;
+        }
+        for j in 1..n {
+            let tau = tau0 + j as f64 * dt;
+            let v = self.waveform.voltages(tau);
+            if v.iter().any(|x| !x.is_finite()) {
+                return Err(format!(
+                    "the voltages at t - t_start = {tau} s are not finite (frequency * time overflows)"
+                ));
+            }
+            for (b, x) in self.blocks.iter_mut().zip(v) {
+                b[j] = x;
+            }
+        }
+        Ok(())
+    }
 }
 
 impl CoSimModel for ThreePhaseSource {
@@ -41,6 +66,8 @@ impl CoSimModel for ThreePhaseSource {
     const GUID: &'static str = md::GUID;
     const VARIABLES: &'static [fmi_export::Variable] = md::VARIABLES;
     const LOG_CATEGORIES: &'static [&'static str] = md::LOG_CATEGORIES;
+    const BLOCKS: fmi_export::Blocks = md::BLOCKS;
+    const INSTANTIATION_TOKEN: &'static str = md::INSTANTIATION_TOKEN;
 
     /// Zeros: the layer applies the XML's start values right after, so they are written once.
     fn new() -> Self {
@@ -52,7 +79,44 @@ impl CoSimModel for ThreePhaseSource {
                 ramp_time: 0.0,
             },
             v_abc: [0.0; 3],
+            sample_period: 0.0,
+            blocks: [vec![0.0], vec![0.0], vec![0.0]],
         }
+    }
+
+    fn resize_blocks(&mut self, n: usize) {
+        self.blocks = std::array::from_fn(|_| vec![0.0; n]);
+    }
+
+    fn block(&self, r: u32) -> &[f64] {
+        match r {
+            vr::V_B_BLOCK => &self.blocks[1],
+            vr::V_C_BLOCK => &self.blocks[2],
+            _ => &self.blocks[0], // v_a_block, v_ref_block
+        }
+    }
+
+    fn block_mut(&mut self, r: u32) -> &mut [f64] {
+        match r {
+            vr::V_B_BLOCK => &mut self.blocks[1],
+            vr::V_C_BLOCK => &mut self.blocks[2],
+            _ => &mut self.blocks[0],
+        }
+    }
+
+    /// The blocks after initialization hold the first step's samples at t_start + j
+    /// sample_period: with N > 1 the first step must be N sample periods.
+    fn check_step(&self, ctx: &Context, t: f64, h: f64) -> Result<(), String> {
+        let n = self.blocks[0].len();
+        let first = (t - ctx.start_time).abs() <= 1e-9 * ctx.start_time.abs().max(1.0);
+        if n > 1 && first && (h / n as f64 - self.sample_period).abs() > 1e-9 * self.sample_period {
+            return Err(format!(
+                "samples_per_step = {n} and sample_period = {} s: the first step must be samples_per_step * sample_period = {} s (the blocks after initialization hold its samples), got communicationStepSize {h} s",
+                self.sample_period,
+                n as f64 * self.sample_period
+            ));
+        }
+        Ok(())
     }
 
     fn get_real(&self, r: u32) -> f64 {
@@ -65,6 +129,7 @@ impl CoSimModel for ThreePhaseSource {
             vr::V_A | vr::V_REF => self.v_abc[0],
             vr::V_B => self.v_abc[1],
             vr::V_C => self.v_abc[2],
+            vr::SAMPLE_PERIOD => self.sample_period,
             _ => f64::NAN,
         }
     }
@@ -79,14 +144,23 @@ impl CoSimModel for ThreePhaseSource {
             vr::V_A => self.v_abc[0] = x,
             vr::V_B => self.v_abc[1] = x,
             vr::V_C => self.v_abc[2] = x,
+            vr::SAMPLE_PERIOD => self.sample_period = x,
             _ => {} // v_ref is v_a
         }
     }
 
     fn calculate(&mut self, ctx: &Context) -> Result<(), String> {
         self.waveform.validate()?;
+        #[allow(clippy::neg_cmp_op_on_partial_ord)] // refuses NaN too
+        if !(self.sample_period > 0.0 && self.sample_period < f64::INFINITY) {
+            return Err(format!(
+                "sample_period: must be finite and > 0, got {}",
+                self.sample_period
+            ));
+        }
         // the values at t_start: τ = 0
         self.evaluate(0.0)?;
+        self.evaluate_blocks(0.0, self.sample_period)?;
         let w = &self.waveform;
         ctx.info(&format!(
             "{} V, {} Hz, phase {} rad, {}",
@@ -103,7 +177,9 @@ impl CoSimModel for ThreePhaseSource {
     }
 
     fn do_step(&mut self, ctx: &Context, t: f64, h: f64) -> Result<(), String> {
-        self.evaluate((t + h) - ctx.start_time)
+        let tau = (t + h) - ctx.start_time;
+        self.evaluate(tau)?;
+        self.evaluate_blocks(tau, h / self.blocks[0].len() as f64)
     }
 
     /// Nothing to write: the outputs are a function of the parameters and of the last

@@ -53,6 +53,15 @@ impl Kind {
             Kind::Modulator => fmu_modulator::fmu::VARIABLES,
         }
     }
+    /// The FMI 3.0 block ports.
+    pub fn blocks(self) -> fmi_export::Blocks {
+        match self {
+            Kind::Motor => <fmu_motor::fmu::InductionMotor as fmi_export::CoSimModel>::BLOCKS,
+            Kind::Modulator => {
+                <fmu_modulator::fmu::DeltaSigmaModulator as fmi_export::CoSimModel>::BLOCKS
+            }
+        }
+    }
     pub fn variable(self, vr: u32, ty: VarType) -> Option<&'static Variable> {
         self.variables().iter().find(|v| v.vr == vr && v.ty == ty)
     }
