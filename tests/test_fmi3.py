@@ -82,7 +82,11 @@ def test_same_variables_value_references_and_binary_as_fmi2(name):
     time = v3.pop("time")
     assert (time.type, time.causality, time.variability, time.start) == ("Float64", "independent", "continuous", None)
     assert time.valueReference == max(v.valueReference for v in md2.modelVariables) + 1
-    assert [v.name for v in md2.modelVariables] == list(v3)
+    # FMI 3.0 adds the block ports (SPEC §12) after the FMI 2.0 variables, above time's vr
+    only3 = list(v3)[len(md2.modelVariables):]
+    assert [v.name for v in md2.modelVariables] == list(v3)[:len(md2.modelVariables)]
+    assert only3[0] == "samples_per_step" and all(v3[n].valueReference > time.valueReference for n in only3)
+    block_outputs = [n for n in only3 if v3[n].causality == "output"]
     for a in md2.modelVariables:
         b = v3[a.name]
         assert (b.valueReference, b.type, b.causality, b.variability, b.unit, b.min, b.max) == \
@@ -90,8 +94,9 @@ def test_same_variables_value_references_and_binary_as_fmi2(name):
         assert str(b.start) == str(a.start) or (a.start, b.start) in {("false", False), ("true", True)} \
             or b.start == a.start, f"{a.name}: {a.start!r} vs {b.start!r}"
         assert "fmi2" not in (b.description or ""), f"{a.name}: FMI 3.0 names in the description"
-    assert [u.variable.name for u in md3.outputs] == [u.variable.name for u in md2.outputs]
-    assert sorted(u.variable.name for u in md3.initialUnknowns) == sorted(u.variable.name for u in md2.initialUnknowns)
+    assert [u.variable.name for u in md3.outputs] == [u.variable.name for u in md2.outputs] + block_outputs
+    assert sorted(u.variable.name for u in md3.initialUnknowns) == \
+        sorted([u.variable.name for u in md2.initialUnknowns] + block_outputs)
     assert all(u.dependencies == [] for u in md3.outputs), "no direct feedthrough"
     assert (md3.defaultExperiment.stepSize, md3.defaultExperiment.stopTime) == \
         (md2.defaultExperiment.stepSize, md2.defaultExperiment.stopTime)
