@@ -26,6 +26,8 @@ pub struct Fmu {
     crate_name: String,
     guid: String,
     variables: Vec<Variable>,
+    /// How many variables only the FMI 3.0 description has (samples_per_step, block ports, …).
+    fmi3_only: usize,
 }
 
 static FMUS: OnceLock<Vec<Fmu>> = OnceLock::new();
@@ -40,6 +42,7 @@ fn fmus() -> &'static [Fmu] {
                 Fmu {
                     guid: fmi_build::guid(&xml),
                     variables: md.variables.iter().map(fmi_build::layer_variable).collect(),
+                    fmi3_only: md.fmi3_variables.len(),
                     crate_name: e.crate_name(),
                     model: e.model,
                 }
@@ -104,6 +107,11 @@ impl Kind {
     /// The variable table (from the model description XML, as the FMU's is generated).
     pub fn variables(self) -> &'static [Variable] {
         &self.0.variables
+    }
+    /// How many variables only the FMI 3.0 description declares (samples_per_step, the block
+    /// ports, the source's sample period).
+    pub fn fmi3_only(self) -> usize {
+        self.0.fmi3_only
     }
     pub fn variable(self, vr: u32, ty: VarType) -> Option<&'static Variable> {
         self.variables().iter().find(|v| v.vr == vr && v.ty == ty)
