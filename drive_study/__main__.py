@@ -20,9 +20,13 @@ import sys
 import time
 
 from . import coupling, paper, plots, report, tables, three_phase
-from .fmu import DIST, ROOT, open_fmu
+from .fmu import DIST, ROOT, fmu_file, open_fmu
+from .fmu import SAMPLES_PER_STEP as SAMPLES_PER_STEP_VAR
 from .paper import DESIGNS, N_STEPS, PAPER_TABLE1, PAPER_TABLE2, H
 from .tables import log
+
+#: the block length of the study's runs: 1000 ticks = 10 ms per step, 120 steps for 1.2 s
+SAMPLES_PER_STEP = 1000
 
 
 def main(argv=None):
@@ -31,14 +35,28 @@ def main(argv=None):
     ap.add_argument("--dist", default=str(DIST), help="directory holding the .fmu files")
     ap.add_argument("--processes", type=int, default=min(2, os.cpu_count() or 1),
                     help="worker processes for Table II (default: 2)")
+    ap.add_argument("--samples-per-step", type=int, default=SAMPLES_PER_STEP, metavar="N",
+                    help=f"step the FMI 3.0 FMUs (dist/fmi3/) by N ticks through their block ports "
+                         f"(default {SAMPLES_PER_STEP}; the cells equal the one-tick run's bit for bit)")
+    ap.add_argument("--one-tick", action="store_true",
+                    help="the FMI 2.0 FMUs, one modulator tick per fmi2DoStep (the slow path of earlier rounds)")
     args = ap.parse_args(argv)
     out = pathlib.Path(args.out)
     out.mkdir(parents=True, exist_ok=True)
-    modulator_path = pathlib.Path(args.dist) / "DeltaSigmaModulator.fmu"
-    motor_path = pathlib.Path(args.dist) / "InductionMotor.fmu"
-    for p in (modulator_path, motor_path):
+    block = None if args.one_tick else args.samples_per_step
+    modulator_path = fmu_file("DeltaSigmaModulator", args.dist)
+    motor_path = fmu_file("InductionMotor", args.dist)
+    paths = [modulator_path, motor_path]
+    if block is not None:   # Table I and the figures use the FMI 2.0 FMUs, the runs the FMI 3.0 ones
+        run_paths = fmu_file("DeltaSigmaModulator", args.dist, fmi3=True), fmu_file("InductionMotor", args.dist, fmi3=True)
+        paths += list(run_paths)
+    else:
+        run_paths = modulator_path, motor_path
+    for p in paths:
         if not p.exists():
             sys.exit(f"{p} missing: run scripts/build-fmus first")
+    if block is not None and SAMPLES_PER_STEP_VAR not in open_fmu(str(run_paths[0])).vars:
+        sys.exit(f"{run_paths[0]} has no {SAMPLES_PER_STEP_VAR}: rebuild (scripts/build-fmus) or use --one-tick")
 
     t_all = time.perf_counter()
     timing = {"load": os.getloadavg()[0]}
@@ -49,17 +67,18 @@ def main(argv=None):
     log(f"  done in {timing['table1']:.2f} s")
     tables.write_table1_csv(out / "table1.csv", t1)
 
-    log(f"Table II: co-simulation, 12 cells + 3 ideal references, {N_STEPS} steps of {H:g} s, "
+    how = "one tick per step (FMI 2.0)" if block is None else f"steps of {block} ticks (FMI 3.0 block ports)"
+    log(f"Table II: co-simulation, 12 cells + 3 ideal references, {N_STEPS} ticks of {H:g} s, {how}, "
         f"{args.processes} process(es)")
     t0 = time.perf_counter()
-    t2 = tables.table2(modulator_path, motor_path, processes=args.processes)
+    t2 = tables.table2(*run_paths, processes=args.processes, samples_per_step=block)
     timing["table2"] = time.perf_counter() - t0
     log(f"  done in {timing['table2']:.1f} s")
     tables.write_table2_csv(out / "table2.csv", t2)
 
     log("Coupling: SNR against the step size and the master's ordering")
     t0 = time.perf_counter()
-    cpl = coupling.coupling_study(args.dist, processes=args.processes)
+    cpl = coupling.coupling_study(args.dist, processes=args.processes, blocks=block is not None)
     timing["coupling"] = time.perf_counter() - t0
     coupling.write_csv(out / "coupling.csv", cpl)
     coupling_md = report.coupling_section(cpl, t2)
@@ -67,7 +86,7 @@ def main(argv=None):
 
     log("Three-phase drive: Table III and the load step (nonlinear motor)")
     t0 = time.perf_counter()
-    tp = three_phase.study_three_phase(args.dist, processes=args.processes)
+    tp = three_phase.study_three_phase(args.dist, processes=args.processes, samples_per_step=block)
     timing["three_phase"] = time.perf_counter() - t0
     three_phase.write_table3_csv(out / "table3.csv", tp)
     three_phase.write_load_step_csv(out / "load_step.csv", tp)

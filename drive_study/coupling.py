@@ -17,7 +17,7 @@ from fmpy.fmi2 import fmi2True
 
 from .fmu import DIST, Port, close, fmu_file, open_fmu
 from .paper import AMPLITUDE, DESIGNS, FREQUENCY, LINEARIZED, SECONDS, SKIP, SLIPS, H, design_params, snr_db
-from .tables import log, modulator_status
+from .tables import fed_block_loop, ideal_block_loop, log, modulator_status
 
 #: the cells of the step-size table: (design key, slip)
 STEP_CELLS = (("motor_fir_0.6", 0.6), ("delsig", 0.2))
@@ -25,8 +25,11 @@ STEP_CELLS = (("motor_fir_0.6", 0.6), ("delsig", 0.2))
 STEP_TICKS = (1.0, 1.5, 2.0, 2.5, 3.3, 10.0, "variable")
 VARIABLE_CYCLE = (1.0, 2.5, 10.0, 3.3)
 ORDERINGS = ("jacobi", "gauss_seidel_source_first")
+#: ticks per step of the FMI 3.0 block runs (blocks of the one-tick levels: the h = 1/fs cells)
+BLOCK_TICKS = (10, 100)
 PATHS = {"modulator": fmu_file("DeltaSigmaModulator"), "motor": fmu_file("InductionMotor"),
-         "source": fmu_file("ThreePhaseSource")}
+         "source": fmu_file("ThreePhaseSource"), "modulator_fmi3": fmu_file("DeltaSigmaModulator", fmi3=True),
+         "motor_fmi3": fmu_file("InductionMotor", fmi3=True)}
 
 
 def step_boundaries(ticks, fs=1e5, seconds=SECONDS):
@@ -103,6 +106,28 @@ def run_steps(design_key, slip, ticks, feed="v_out_avg"):
     return out
 
 
+def run_blocks(design_key, slip, n):
+    """The Gauss-Seidel cell with steps of n ticks through the FMI 3.0 FMUs' block ports: the
+    modulator's v_out_block (each tick's level) drives the motor's v_a_block, so the motor gets
+    the bitstream itself; SNR of i_a_block (each tick's mean), as at h = 1/fs."""
+    mod_file = open_fmu(str(PATHS["modulator_fmi3"]))
+    motor = open_fmu(str(PATHS["motor_fmi3"]))
+    mod = mod_file.instantiate("modulator", design_params(design_key), samples_per_step=n)
+    params = {**LINEARIZED, "slip": slip}
+    fed = motor.instantiate("fed", params, samples_per_step=n)
+    ref = motor.instantiate("reference", params, samples_per_step=n)
+    steps = int(round(SECONDS / H))
+    try:
+        i, _ = fed_block_loop(mod, mod_file, fed, motor, steps, n)
+        i_ref = ideal_block_loop(ref, motor, steps, n)
+        out = modulator_status(mod, mod_file)
+    finally:
+        for f in (mod, fed, ref):
+            close(f)
+    out["snr_db"] = snr_db(i, i_ref)
+    return out
+
+
 def run_ordering(design_key, slip, ordering):
     """The cell at h = 1/fs with the reference from the ThreePhaseSource FMU.
 
@@ -152,20 +177,26 @@ def run_ordering(design_key, slip, ordering):
 
 def _task(args):
     kind, key, slip, x = args
-    return args, (run_steps(key, slip, x) if kind == "steps" else run_ordering(key, slip, x))
+    run = {"steps": run_steps, "orderings": run_ordering, "blocks": run_blocks}[kind]
+    return args, run(key, slip, x)
 
 
-def coupling_study(dist=DIST, processes=2, progress=True):
-    """SNR against the step size (STEP_CELLS × STEP_TICKS) and against the ordering (every
-    Table II cell × ORDERINGS), with the FMUs in `dist`. Returns {"steps": {(key, slip, ticks):
-    out}, "orderings": {(key, slip, ordering): out}}."""
+def coupling_study(dist=DIST, processes=2, progress=True, blocks=True):
+    """SNR against the step size (STEP_CELLS × STEP_TICKS; with `blocks` also BLOCK_TICKS
+    through the FMI 3.0 block ports) and against the ordering (every Table II cell ×
+    ORDERINGS), with the FMUs in `dist`. Returns {"steps": {(key, slip, ticks): out},
+    "blocks": {(key, slip, n): out}, "orderings": {(key, slip, ordering): out}}."""
     for kind, name in (("modulator", "DeltaSigmaModulator"), ("motor", "InductionMotor"), ("source", "ThreePhaseSource")):
         PATHS[kind] = pathlib.Path(dist) / f"{name}.fmu"
-    for path in PATHS.values():
-        open_fmu(str(path))  # extract once, before forking
+        PATHS[kind + "_fmi3"] = fmu_file(name, dist, fmi3=True)
+    for kind, path in PATHS.items():
+        if blocks or not kind.endswith("_fmi3"):
+            open_fmu(str(path))  # extract once, before forking
     tasks = [("steps", key, slip, x) for key, slip in STEP_CELLS for x in STEP_TICKS]
+    if blocks:
+        tasks += [("blocks", key, slip, n) for key, slip in STEP_CELLS for n in BLOCK_TICKS]
     tasks += [("orderings", key, slip, o) for key, _, _ in DESIGNS for slip in SLIPS for o in ORDERINGS]
-    result = {"steps": {}, "orderings": {}}
+    result = {"steps": {}, "blocks": {}, "orderings": {}}
     ctx = multiprocessing.get_context("fork")
     with ctx.Pool(max(1, processes)) as pool:
         for n, ((kind, key, slip, x), out) in enumerate(pool.imap_unordered(_task, tasks), 1):
@@ -180,5 +211,7 @@ def write_csv(path, c):
         f.write("study,ntf,slip,coupling,snr_db,switching_rate_hz,y_peak,overload\n")
         for (k, s, x), o in sorted(c["steps"].items(), key=str):
             f.write(f"step,{k},{s},h_fs={x},{o['snr_db']:.6f},{o['switching_rate']:.3f},{o['y_peak']:.6f},{int(o['overload'])}\n")
+        for (k, s, x), o in sorted(c.get("blocks", {}).items(), key=str):
+            f.write(f"block,{k},{s},samples_per_step={x},{o['snr_db']:.6f},{o['switching_rate']:.3f},{o['y_peak']:.6f},{int(o['overload'])}\n")
         for (k, s, x), o in sorted(c["orderings"].items(), key=str):
             f.write(f"ordering,{k},{s},{x},{o['snr_db']:.6f},{o['switching_rate']:.3f},{o['y_peak']:.6f},{int(o['overload'])}\n")

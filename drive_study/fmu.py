@@ -1,10 +1,13 @@
-"""FMU access, the one place the package touches fmpy's FMI 2.0 API: the FMUs this repository
-builds (`fmus.txt`), read and extract once per process (`open_fmu`), instances with parameters
-set and initialized (`FmuFile.instantiate`, `set_parameters`), selector codes from each FMU's
-modelDescription (`FmuFile.selector`), and `Port`, preallocated ctypes buffers for the raw
-fmi2GetReal/fmi2SetReal calls of the co-simulation loops.
+"""FMU access, the one place the package touches fmpy's FMI API: the FMUs this repository builds
+(`fmus.txt`), read and extract once per process (`open_fmu`), instances with parameters set and
+initialized (`FmuFile.instantiate`, `set_parameters`), selector codes from each FMU's
+modelDescription (`FmuFile.selector`), `Port`, preallocated ctypes buffers for the raw
+fmi2GetReal/fmi2SetReal calls of the co-simulation loops, and for the FMI 3.0 FMUs
+(dist/fmi3/) `BlockPort`, the same for the Float64 block ports of a block step (N values per
+port and step, N = `samples_per_step`).
 """
 import atexit
+import ctypes
 import functools
 import os
 import pathlib
@@ -12,6 +15,7 @@ import shutil
 
 from fmpy import extract, read_model_description
 from fmpy.fmi2 import FMU2Slave, fmi2Real, fmi2ValueReference
+from fmpy.fmi3 import FMU3Slave, fmi3Float64, fmi3ValueReference
 
 from .description import read_selectors
 
@@ -39,7 +43,10 @@ MODULATOR_FMU = fmu_file("DeltaSigmaModulator")
 MOTOR_FMU = fmu_file("InductionMotor")
 SOURCE_FMU = fmu_file("ThreePhaseSource")
 
-_CONVERT = {"Real": float, "Integer": int, "Enumeration": int, "Boolean": bool, "String": str}
+_CONVERT = {"Real": float, "Integer": int, "Enumeration": int, "Boolean": bool, "String": str,
+            "Float64": float, "Int32": int, "UInt64": int}
+#: the structural parameter of the FMI 3.0 FMUs that sizes the block ports
+SAMPLES_PER_STEP = "samples_per_step"
 
 
 class FmuFile:
@@ -52,6 +59,7 @@ class FmuFile:
         self.vars = {v.name: v for v in self.md.modelVariables}
         self.vr = {n: v.valueReference for n, v in self.vars.items()}
         self.selectors = read_selectors(self.path)
+        self.fmi3 = self.md.fmiVersion.startswith("3")
         pid = os.getpid()
         atexit.register(lambda: os.getpid() == pid and shutil.rmtree(self.unzipdir, ignore_errors=True))
 
@@ -60,24 +68,31 @@ class FmuFile:
         v = self.vars[name]
         if v.start is None:
             return None
-        return {"Real": float, "Integer": int, "Enumeration": int}.get(v.type, str)(v.start)
+        return {"Real": float, "Integer": int, "Enumeration": int, "Float64": float, "Int32": int,
+                "UInt64": int}.get(v.type, str)(v.start)
 
     def selector(self, variable, item):
         """The code of selector item `item` (e.g. "motor_fir") of the Integer `variable`."""
         return self.selectors[variable][item]
 
     def new_instance(self, name, callbacks=None):
-        """A fresh instance, instantiated (not yet set up)."""
+        """A fresh instance, instantiated (not yet set up); FMI 2.0 or 3.0 as the FMU is."""
+        if self.fmi3:
+            fmu = FMU3Slave(guid=self.md.guid, unzipDirectory=self.unzipdir,
+                            modelIdentifier=self.md.coSimulation.modelIdentifier, instanceName=name)
+            fmu.instantiate()
+            return fmu
         fmu = FMU2Slave(guid=self.md.guid, unzipDirectory=self.unzipdir,
                         modelIdentifier=self.md.coSimulation.modelIdentifier, instanceName=name)
         fmu.instantiate(callbacks=callbacks)
         return fmu
 
-    def instantiate(self, name, params=None):
-        """A co-simulation instance with `params` set, initialized, ready for fmi2DoStep at t=0."""
+    def instantiate(self, name, params=None, samples_per_step=None):
+        """A co-simulation instance with `params` set, initialized, ready for a step at t=0.
+        `samples_per_step` (FMI 3.0 only): the block length N, set in Configuration Mode."""
         fmu = self.new_instance(name)
         try:
-            initialize(fmu, self, params)
+            initialize(fmu, self, params, samples_per_step=samples_per_step)
         except Exception:
             fmu.freeInstance()
             raise
@@ -102,18 +117,46 @@ def set_parameters(fmu, fmu_file, params):
         vrs, values = by_type.setdefault(kind, ([], []))
         vrs.append(fmu_file.vr[name])
         values.append(_CONVERT[kind](value))
-    setters = {"Real": fmu.setReal, "Integer": fmu.setInteger, "Boolean": fmu.setBoolean,
-               "String": fmu.setString}
+    if fmu_file.fmi3:
+        setters = {"Float64": fmu.setFloat64, "Int32": fmu.setInt32, "Boolean": fmu.setBoolean,
+                   "String": fmu.setString, "UInt64": fmu.setUInt64}
+    else:
+        setters = {"Real": fmu.setReal, "Integer": fmu.setInteger, "Boolean": fmu.setBoolean,
+                   "String": fmu.setString}
     for kind, (vrs, values) in by_type.items():
         setters[kind](vrs, values)
 
 
-def initialize(fmu, fmu_file, params=None, start_time=0.0):
-    """setupExperiment, `params`, enter and exit initialization mode."""
-    fmu.setupExperiment(startTime=start_time)
+def initialize(fmu, fmu_file, params=None, start_time=0.0, samples_per_step=None):
+    """FMI 2.0: setupExperiment, `params`, enter and exit initialization mode. FMI 3.0: the
+    structural parameter `samples_per_step` in Configuration Mode (if given), `params`, enter
+    and exit initialization mode."""
+    if not fmu_file.fmi3:
+        if samples_per_step not in (None, 1):
+            raise ValueError(f"{fmu_file.path}: samples_per_step needs the FMI 3.0 FMU (dist/fmi3/)")
+        fmu.setupExperiment(startTime=start_time)
+        set_parameters(fmu, fmu_file, params)
+        fmu.enterInitializationMode()
+        fmu.exitInitializationMode()
+        return
+    if samples_per_step is not None:
+        fmu.enterConfigurationMode()
+        fmu.setUInt64([fmu_file.vr[SAMPLES_PER_STEP]], [int(samples_per_step)])
+        fmu.exitConfigurationMode()
     set_parameters(fmu, fmu_file, params)
-    fmu.enterInitializationMode()
+    fmu.enterInitializationMode(startTime=start_time)
     fmu.exitInitializationMode()
+
+
+def get_reals(fmu, fmu_file, *names):
+    """The Real (FMI 2.0) or Float64 (FMI 3.0) variables `names` of an instance, a list."""
+    vrs = [fmu_file.vr[n] for n in names]
+    return list(fmu.getFloat64(vrs) if fmu_file.fmi3 else fmu.getReal(vrs))
+
+
+def get_booleans(fmu, fmu_file, *names):
+    """The Boolean variables `names` of an instance (either version), a list of bool."""
+    return [bool(b) for b in fmu.getBoolean([fmu_file.vr[n] for n in names])]
 
 
 @functools.lru_cache(maxsize=None)
@@ -135,9 +178,16 @@ class Port:
 
     def __init__(self, fmu, fmu_file, *names):
         self.fmu, self.c, self.n = fmu, fmu.component, len(names)
-        self.vr = (fmi2ValueReference * self.n)(*(fmu_file.vr[n] for n in names))
-        self.buf = (fmi2Real * self.n)()
-        self.set_fn, self.get_fn = fmu.fmi2SetReal, fmu.fmi2GetReal
+        if fmu_file.fmi3:   # Float64 scalars: fmi3Get/SetFloat64 take nValues = n as well
+            self.vr = (fmi3ValueReference * self.n)(*(fmu_file.vr[n] for n in names))
+            self.buf = (fmi3Float64 * self.n)()
+            get3, set3 = fmu.fmi3GetFloat64, fmu.fmi3SetFloat64
+            self.get_fn = lambda c, vr, n, buf: get3(c, vr, n, buf, n)
+            self.set_fn = lambda c, vr, n, buf: set3(c, vr, n, buf, n)
+        else:
+            self.vr = (fmi2ValueReference * self.n)(*(fmu_file.vr[n] for n in names))
+            self.buf = (fmi2Real * self.n)()
+            self.set_fn, self.get_fn = fmu.fmi2SetReal, fmu.fmi2GetReal
 
     def get(self):
         """The first variable's value (call `get_all` for every one)."""
@@ -152,3 +202,26 @@ class Port:
         for k, v in enumerate(values):
             self.buf[k] = v
         self.set_fn(self.c, self.vr, self.n, self.buf)
+
+
+class BlockPort:
+    """Float64 block ports `names` (FMI 3.0) of one instance, `n` values each per step, with
+    one preallocated ctypes buffer; `set` and `get` move numpy arrays in and out with memmove.
+    Element j of a port's block belongs to sub-interval j of the step."""
+
+    def __init__(self, fmu, fmu_file, n, *names):
+        self.fmu, self.c, self.n, self.k = fmu, fmu.component, int(n), len(names)
+        self.vr = (fmi3ValueReference * self.k)(*(fmu_file.vr[name] for name in names))
+        self.buf = (fmi3Float64 * (self.n * self.k))()
+        self.nbytes = ctypes.sizeof(self.buf)
+        self.set_fn, self.get_fn = fmu.fmi3SetFloat64, fmu.fmi3GetFloat64
+
+    def set(self, values):
+        """`values`: a C-contiguous float64 array of n·k values (port after port)."""
+        ctypes.memmove(self.buf, values.ctypes.data, self.nbytes)
+        self.set_fn(self.c, self.vr, self.k, self.buf, self.n * self.k)
+
+    def get(self, out):
+        """Fills `out` (a C-contiguous float64 array of n·k values) with the ports' blocks."""
+        self.get_fn(self.c, self.vr, self.k, self.buf, self.n * self.k)
+        ctypes.memmove(out.ctypes.data, self.buf, self.nbytes)

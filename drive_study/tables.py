@@ -15,7 +15,7 @@ import numpy as np
 from fmpy.fmi1 import FMICallException
 from fmpy.fmi2 import fmi2True
 
-from .fmu import MODULATOR_FMU, MOTOR_FMU, Port, close, open_fmu
+from .fmu import MODULATOR_FMU, MOTOR_FMU, BlockPort, Port, close, get_booleans, get_reals, open_fmu
 from .paper import AMPLITUDE, DESIGNS, FREQUENCY, K_START, LINEARIZED, N_STEPS, PAPER_TABLE1, PAPER_TABLE2, SLIPS, H, snr_db
 
 
@@ -115,32 +115,92 @@ def fed_loop(mod, mod_file, fed, motor_file, n_steps, h=H):
     return i, v
 
 
+def reference_voltages(n_steps, h=H):
+    """v_ref(t_k), t_k = k·h, k < n_steps, computed with math.sin as the one-tick loops do (the
+    DELSIG bitstream depends on the last bit of its input: block runs must feed the same doubles)."""
+    w = 2.0 * math.pi * FREQUENCY
+    return np.array([AMPLITUDE * math.sin(w * (k * h)) for k in range(n_steps)])
+
+
+def _blocks(n_steps, n):
+    if n_steps % n:
+        raise ValueError(f"samples_per_step = {n} does not divide the run's {n_steps} ticks")
+    return n_steps // n
+
+
+def ideal_block_loop(fmu, motor_file, n_steps, n, h=H):
+    """ideal_loop in steps of n ticks (FMI 3.0 block ports): v_a_block = v_ref(t_k) of each tick,
+    i_a_block = the current averaged over each tick. The same per-tick values as ideal_loop."""
+    v = reference_voltages(n_steps, h)
+    v_in, i_out = BlockPort(fmu, motor_file, n, "v_a_block"), BlockPort(fmu, motor_file, n, "i_a_block")
+    i_ref = np.empty(n_steps)
+    for b in range(_blocks(n_steps, n)):
+        k0 = b * n
+        v_in.set(v[k0:k0 + n])
+        fmu.doStep(k0 * h, n * h)
+        i_out.get(i_ref[k0:k0 + n])
+    return i_ref
+
+
+def fed_block_loop(mod, mod_file, fed, motor_file, n_steps, n, h=H):
+    """fed_loop in steps of n ticks (FMI 3.0 block ports), Gauss-Seidel per step: v_ref_block ->
+    modulator -> v_out_block (the level of each tick) -> v_a_block -> motor -> i_a_block. The
+    same per-tick levels and currents as fed_loop. A failing call raises FMICallException with
+    `.instance` as fed_loop."""
+    v = reference_voltages(n_steps, h)
+    m_in, m_out = BlockPort(mod, mod_file, n, "v_ref_block"), BlockPort(mod, mod_file, n, "v_out_block")
+    f_in, f_out = BlockPort(fed, motor_file, n, "v_a_block"), BlockPort(fed, motor_file, n, "i_a_block")
+    i, levels = np.empty(n_steps), np.empty(n_steps)
+    instance = "modulator"
+    try:
+        for b in range(_blocks(n_steps, n)):
+            k0, t = b * n, b * n * h
+            instance = "modulator"
+            m_in.set(v[k0:k0 + n])
+            mod.doStep(t, n * h)
+            m_out.get(levels[k0:k0 + n])
+            instance = "fed motor"
+            f_in.set(levels[k0:k0 + n])
+            fed.doStep(t, n * h)
+            f_out.get(i[k0:k0 + n])
+    except FMICallException as exc:
+        exc.instance = instance
+        raise
+    return i, levels
+
+
 def modulator_status(mod, mod_file):
     """overload, y_peak and switching_rate of a modulator instance after its run."""
-    vr = mod_file.vr
-    out = dict(zip(["y_peak", "switching_rate"], mod.getReal([vr["y_peak"], vr["switching_rate"]])))
-    out["overload"] = bool(mod.getBoolean([vr["overload"]])[0])
+    out = dict(zip(["y_peak", "switching_rate"], get_reals(mod, mod_file, "y_peak", "switching_rate")))
+    out["overload"] = get_booleans(mod, mod_file, "overload")[0]
     return out
 
 
-def simulate_ideal(motor_path, slip, n_steps=N_STEPS):
-    """i_a_avg of a linearized motor fed v_ref itself (the ideal drive)."""
+def simulate_ideal(motor_path, slip, n_steps=N_STEPS, samples_per_step=None):
+    """i_a_avg per tick of a linearized motor fed v_ref itself (the ideal drive); one tick per
+    step, or blocks of `samples_per_step` ticks (an FMI 3.0 `motor_path`)."""
     motor = open_fmu(str(motor_path))
-    fmu = motor.instantiate("ideal", {**LINEARIZED, "slip": slip})
+    fmu = motor.instantiate("ideal", {**LINEARIZED, "slip": slip}, samples_per_step=samples_per_step)
     try:
-        return ideal_loop(fmu, motor, n_steps)
+        if samples_per_step is None:
+            return ideal_loop(fmu, motor, n_steps)
+        return ideal_block_loop(fmu, motor, n_steps, samples_per_step)
     finally:
         close(fmu)
 
 
-def simulate_fed(modulator_path, motor_path, design_params, slip, n_steps=N_STEPS):
-    """Gauss-Seidel: v_ref -> modulator.doStep -> v_out -> motor.v_a -> motor.doStep.
-    Returns (i_a_avg of the fed motor, modulator v_out) per step, and the modulator's status."""
+def simulate_fed(modulator_path, motor_path, design_params, slip, n_steps=N_STEPS, samples_per_step=None):
+    """Gauss-Seidel: v_ref -> modulator.doStep -> v_out -> motor.v_a -> motor.doStep, one tick per
+    step or blocks of `samples_per_step` ticks (FMI 3.0 FMUs). Returns (i_a_avg of the fed
+    motor, modulator v_out) per tick, and the modulator's status."""
     mod_file, motor_file = open_fmu(str(modulator_path)), open_fmu(str(motor_path))
-    mod = mod_file.instantiate("modulator", design_params)
-    fed = motor_file.instantiate("fed", {**LINEARIZED, "slip": slip})
+    mod = mod_file.instantiate("modulator", design_params, samples_per_step=samples_per_step)
+    fed = motor_file.instantiate("fed", {**LINEARIZED, "slip": slip}, samples_per_step=samples_per_step)
     try:
-        i, v = fed_loop(mod, mod_file, fed, motor_file, n_steps)
+        if samples_per_step is None:
+            i, v = fed_loop(mod, mod_file, fed, motor_file, n_steps)
+        else:
+            i, v = fed_block_loop(mod, mod_file, fed, motor_file, n_steps, samples_per_step)
         status = modulator_status(mod, mod_file)
     finally:
         close(mod)
@@ -148,33 +208,35 @@ def simulate_fed(modulator_path, motor_path, design_params, slip, n_steps=N_STEP
     return i, v, status
 
 
-def table2_cell(design, slip, modulator_path=MODULATOR_FMU, motor_path=MOTOR_FMU, n_steps=N_STEPS):
+def table2_cell(design, slip, modulator_path=MODULATOR_FMU, motor_path=MOTOR_FMU, n_steps=N_STEPS,
+                samples_per_step=None):
     """SNR (dB) of one Table II cell: design key (e.g. "motor_fir_0.6") at the motor's slip."""
     params = next(p for k, _, p in DESIGNS if k == design)
-    i, _, _ = simulate_fed(modulator_path, motor_path, params, slip, n_steps)
-    return snr_db(i, simulate_ideal(motor_path, slip, n_steps))
+    i, _, _ = simulate_fed(modulator_path, motor_path, params, slip, n_steps, samples_per_step)
+    return snr_db(i, simulate_ideal(motor_path, slip, n_steps, samples_per_step))
 
 
 def _task(args):
     """One unit of work for the pool: ('ideal', j) or ('cell', i, j)."""
-    kind, modulator_path, motor_path, idx, n_steps = args
+    kind, modulator_path, motor_path, idx, n_steps, samples_per_step = args
     t0 = time.perf_counter()
     if kind == "ideal":
-        out = simulate_ideal(motor_path, SLIPS[idx[0]], n_steps)
+        out = simulate_ideal(motor_path, SLIPS[idx[0]], n_steps, samples_per_step)
     else:
         i, j = idx
-        out = simulate_fed(modulator_path, motor_path, DESIGNS[i][2], SLIPS[j], n_steps)
+        out = simulate_fed(modulator_path, motor_path, DESIGNS[i][2], SLIPS[j], n_steps, samples_per_step)
     return kind, idx, out, time.perf_counter() - t0
 
 
 def table2(modulator_path=MODULATOR_FMU, motor_path=MOTOR_FMU, processes=2, n_steps=N_STEPS,
-           keep_traces=((0, 0), (3, 0)), progress=True):
-    """12 cells of Table II by co-simulation; the ideal motor is simulated once per slip.
+           keep_traces=((0, 0), (3, 0)), progress=True, samples_per_step=None):
+    """12 cells of Table II by co-simulation; the ideal motor is simulated once per slip. One
+    tick per step (FMI 2.0 or 3.0 FMUs), or blocks of `samples_per_step` ticks (FMI 3.0).
     Returns SNR (4x3), per-cell wall times, modulator status and the requested traces."""
     modulator_path, motor_path = str(modulator_path), str(motor_path)
     open_fmu(modulator_path), open_fmu(motor_path)  # extract once, before forking
-    tasks = [("ideal", modulator_path, motor_path, (j,), n_steps) for j in range(len(SLIPS))]
-    tasks += [("cell", modulator_path, motor_path, (i, j), n_steps)
+    tasks = [("ideal", modulator_path, motor_path, (j,), n_steps, samples_per_step) for j in range(len(SLIPS))]
+    tasks += [("cell", modulator_path, motor_path, (i, j), n_steps, samples_per_step)
               for i in range(len(DESIGNS)) for j in range(len(SLIPS))]
     weight = {"ideal": 0.5, "cell": 1.0}  # the ideal run steps one FMU instead of two
     total_w = sum(weight[t[0]] for t in tasks)
@@ -218,7 +280,7 @@ def table2(modulator_path=MODULATOR_FMU, motor_path=MOTOR_FMU, processes=2, n_st
     for idx in traces:
         traces[idx]["i_ref"] = i_ref[idx[1]]
     return {"snr": snr, "wall_s": wall, "cell_s": cell_time, "ideal_s": ideal_time,
-            "status": status, "traces": traces, "processes": processes,
+            "status": status, "traces": traces, "processes": processes, "samples_per_step": samples_per_step,
             "signal_rms": {j: float(np.sqrt(np.mean(r[K_START:] ** 2))) for j, r in i_ref.items()}}
 
 

@@ -18,13 +18,12 @@ both fitted on the same samples, %); the slip the driven motor reaches (mean ove
 """
 import math
 import multiprocessing
-import pathlib
 import time
 
 import numpy as np
 from fmpy.fmi2 import fmi2True
 
-from .fmu import DIST, Port, close, fmu_file, open_fmu
+from .fmu import DIST, BlockPort, Port, close, fmu_file, get_booleans, get_reals, open_fmu, set_parameters
 from .paper import FREQUENCY, SKIP, SLIPS, H, fundamental_basis, snr_db
 from .tables import log, predict
 
@@ -71,16 +70,25 @@ def commands(n):
 
 
 class _Motor:
-    """A nonlinear motor instance: its leg-voltage, load and output ports."""
+    """A nonlinear motor instance: its leg-voltage, load and output ports; with `n`, the FMI 3.0
+    motor stepped in blocks of n ticks (v_a/b/c_block in, i_a_block out)."""
 
-    def __init__(self, name, load, start_voltage=V_PEAK):
+    def __init__(self, name, load, start_voltage=V_PEAK, n=None):
         self.file = open_fmu(str(PATHS["motor"]))
         self.fmu = self.file.instantiate(name, {**NONLINEAR, "start_voltage": start_voltage,
-                                                "start_frequency": FREQUENCY, "load_torque": load})
-        self.v = Port(self.fmu, self.file, "v_a", "v_b", "v_c")
+                                                "start_frequency": FREQUENCY, "load_torque": load},
+                                         samples_per_step=n)
+        self.n = n
+        if n is None:
+            self.v = Port(self.fmu, self.file, "v_a", "v_b", "v_c")
+            self.out = Port(self.fmu, self.file, "i_a_avg", "slip_actual")
+            self.c, self.step_fn = self.fmu.component, self.fmu.fmi2DoStep
+        else:
+            self.v_block = BlockPort(self.fmu, self.file, n, "v_a_block", "v_b_block", "v_c_block")
+            self.i_block = BlockPort(self.fmu, self.file, n, "i_a_block")
+            self.slip_block = BlockPort(self.fmu, self.file, n, "slip_block")
+            self.out = Port(self.fmu, self.file, "i_a_avg", "slip_actual")
         self.load = Port(self.fmu, self.file, "load_torque")
-        self.out = Port(self.fmu, self.file, "i_a_avg", "slip_actual")
-        self.c, self.step_fn = self.fmu.component, self.fmu.fmi2DoStep
 
     def step(self, t, v):
         buf = self.v.buf
@@ -90,6 +98,14 @@ class _Motor:
         i, s = self.out.get_all()
         return i, s
 
+    def step_block(self, t, v, i_out, slip_out):
+        """One step of n ticks from t: v (n × 3) the legs' levels; i_out and slip_out (n) get
+        i_a (mean) and the slip (at its end) of each tick."""
+        self.v_block.set(np.ascontiguousarray(v.T))
+        self.fmu.doStep(t, self.n * H)
+        self.i_block.get(i_out)
+        self.slip_block.get(slip_out)
+
     def slip(self):
         return self.out.get_all()[1]
 
@@ -98,12 +114,26 @@ class _Motor:
 
 
 class _Legs:
-    """Three modulator instances, one per leg."""
+    """Three modulator instances, one per leg; with `n`, FMI 3.0 blocks of n ticks."""
 
-    def __init__(self, params):
+    def __init__(self, params, n=None):
         self.file = open_fmu(str(PATHS["modulator"]))
-        self.fmus = [self.file.instantiate(f"leg_{k}", params) for k in "abc"]
-        self.ports = [(Port(f, self.file, "v_ref"), Port(f, self.file, "v_out"), f.fmi2DoStep) for f in self.fmus]
+        self.n = n
+        self.fmus = [self.file.instantiate(f"leg_{k}", params, samples_per_step=n) for k in "abc"]
+        if n is None:
+            self.ports = [(Port(f, self.file, "v_ref"), Port(f, self.file, "v_out"), f.fmi2DoStep) for f in self.fmus]
+        else:
+            self.blocks = [(BlockPort(f, self.file, n, "v_ref_block"), BlockPort(f, self.file, n, "v_out_block"))
+                           for f in self.fmus]
+
+    def step_block(self, t, u, out):
+        """One step of n ticks from t: u (n × 3) the commands; fills out (n × 3) with the levels."""
+        col = np.empty(self.n)
+        for k, (f, (v_ref, v_out)) in enumerate(zip(self.fmus, self.blocks)):
+            v_ref.set(np.ascontiguousarray(u[:, k]))
+            f.doStep(t, self.n * H)
+            v_out.get(col)
+            out[:, k] = col
 
     def step(self, t, u):
         out = [0.0, 0.0, 0.0]
@@ -115,13 +145,12 @@ class _Legs:
 
     def set_design_slip(self, s):
         for f in self.fmus:
-            f.setReal([self.file.vr["design_slip"]], [s])
+            set_parameters(f, self.file, {"design_slip": s})
 
     def summary(self):
-        f, vr = self.fmus[0], self.file.vr
-        rate, y_peak = f.getReal([vr["switching_rate"], vr["y_peak"]])
+        rate, y_peak = get_reals(self.fmus[0], self.file, "switching_rate", "y_peak")
         return {"switching_rate": rate, "y_peak": y_peak,
-                "overload": any(bool(m.getBoolean([vr["overload"]])[0]) for m in self.fmus)}
+                "overload": any(get_booleans(m, self.file, "overload")[0] for m in self.fmus)}
 
     def close(self):
         for f in self.fmus:
@@ -137,18 +166,22 @@ def reference_slip(load):
         m.close()
 
 
-def run_reference(load_of_t, n):
-    """i_a_avg and slip of the motor fed the ideal commands; `load_of_t(k)` the load at step k."""
+def run_reference(load_of_t, n, block=None):
+    """i_a_avg and slip of the motor fed the ideal commands; `load_of_t(k)` the load at tick k.
+    With `block` = N: steps of N ticks (FMI 3.0 block ports, the same values per tick)."""
     u = commands(n)
-    m = _Motor("reference", load_of_t(0))
+    m = _Motor("reference", load_of_t(0), n=block)
     i, s = np.empty(n), np.empty(n)
     load = load_of_t(0)
     try:
-        for k in range(n):
+        for k in range(0, n, block or 1):
             if load_of_t(k) != load:
                 load = load_of_t(k)
                 m.load.set(load)
-            i[k], s[k] = m.step(k * H, u[k])
+            if block is None:
+                i[k], s[k] = m.step(k * H, u[k])
+            else:
+                m.step_block(k * H, u[k:k + block], i[k:k + block], s[k:k + block])
     finally:
         m.close()
     return i, s
@@ -167,46 +200,62 @@ def positive_sequence(v):
     return (f[0] + a * f[1] + a * a * f[2]) / 3.0
 
 
-def legs_fundamental_gain(params, seconds=PROBE_SECONDS):
+def legs_fundamental_gain(params, seconds=PROBE_SECONDS, block=None):
     """|V⁺ of the levels| / |V⁺ of the commands| of three modulators alone."""
     n = int(round(seconds / H))
     u = commands(n)
-    legs = _Legs(params)
+    legs = _Legs(params, block)
     try:
-        v = np.array([legs.step(k * H, u[k]) for k in range(n)])
+        if block is None:
+            v = np.array([legs.step(k * H, u[k]) for k in range(n)])
+        else:
+            v = np.empty((n, 3))
+            for k in range(0, n, block):
+                legs.step_block(k * H, u[k:k + block], v[k:k + block])
     finally:
         legs.close()
     return abs(positive_sequence(v)) / abs(positive_sequence(u))
 
 
-def run_drive(params, load_of_t, n, tracking=False):
-    """The modulated drive: i_a_avg, slip, leg-a levels and the design slip in force per step,
+def run_drive(params, load_of_t, n, tracking=False, block=None):
+    """The modulated drive: i_a_avg, slip, leg-a levels and the design slip in force per tick,
     and the re-designs of a tracking master [(t, design_slip, wall seconds of the 3 designs)].
-    The driven motor starts in the steady state of the legs' actual fundamental."""
+    The driven motor starts in the steady state of the legs' actual fundamental. With `block`
+    = N: steps of N ticks (FMI 3.0 block ports: the same levels, currents and slips per tick),
+    and the tracking master, its low-pass run over the step's slips, re-designs at step
+    boundaries."""
     u = commands(n)
-    gain = legs_fundamental_gain(params)
-    legs = _Legs(params)
-    m = _Motor("driven", load_of_t(0), V_PEAK * gain)
+    gain = legs_fundamental_gain(params, block=block)
+    legs = _Legs(params, block)
+    m = _Motor("driven", load_of_t(0), V_PEAK * gain, n=block)
     i, s, va, sd = np.empty(n), np.empty(n), np.empty(n), np.empty(n)
+    levels = np.empty((block, 3)) if block else None
     load = load_of_t(0)
     design = params.get("design_slip", 0.2)
     filt = m.slip()
     redesigns = []
+    ticks = block or 1
     try:
-        for k in range(n):
+        for k in range(0, n, ticks):
             if load_of_t(k) != load:
                 load = load_of_t(k)
                 m.load.set(load)
-            v = legs.step(k * H, u[k])
-            i[k], s[k] = m.step(k * H, v)
-            va[k], sd[k] = v[0], design
+            if block is None:
+                v = legs.step(k * H, u[k])
+                i[k], s[k] = m.step(k * H, v)
+                va[k], sd[k] = v[0], design
+            else:
+                legs.step_block(k * H, u[k:k + block], levels)
+                m.step_block(k * H, levels, i[k:k + block], s[k:k + block])
+                va[k:k + block], sd[k:k + block] = levels[:, 0], design
             if tracking:
-                filt += H / TRACK_TAU * (s[k] - filt)
+                for x in s[k:k + ticks]:
+                    filt += H / TRACK_TAU * (x - filt)
                 if abs(filt - design) > TRACK_THRESHOLD:
                     t0 = time.perf_counter()
                     design = filt
                     legs.set_design_slip(design)
-                    redesigns.append(((k + 1) * H, design, time.perf_counter() - t0))
+                    redesigns.append(((k + ticks) * H, design, time.perf_counter() - t0))
         status = legs.summary()
     finally:
         legs.close()
@@ -226,37 +275,41 @@ def _step_load(k):
 
 
 def _task(args):
-    kind, key, load, params = args
+    kind, key, load, params, block = args
     t0 = time.perf_counter()
     n = int(round(RUN_SECONDS / H))
     if kind == "reference":
-        out = dict(zip(("i", "slip"), run_reference(_constant(load), n)))
+        out = dict(zip(("i", "slip"), run_reference(_constant(load), n, block)))
     elif kind == "cell":
-        out = run_drive(params, _constant(load), n)
+        out = run_drive(params, _constant(load), n, block=block)
     elif kind == "step_reference":
-        out = dict(zip(("i", "slip"), run_reference(_step_load, int(round(STEP_SECONDS / H)))))
+        out = dict(zip(("i", "slip"), run_reference(_step_load, int(round(STEP_SECONDS / H)), block)))
     else:
-        out = run_drive(params, _step_load, int(round(STEP_SECONDS / H)), tracking=key.startswith("motor_fir_tracking"))
+        out = run_drive(params, _step_load, int(round(STEP_SECONDS / H)),
+                        tracking=key.startswith("motor_fir_tracking"), block=block)
     out["wall_s"] = time.perf_counter() - t0
     return args[:3], out
 
 
-def study_three_phase(dist=DIST, processes=2, progress=True):
-    """Table III and the load step. Returns {"table3": {(row, load): figures}, "sigma_ref":
-    {load: slip}, "load_step": {strategy: run}, "step_reference": run, "wall_s": …}."""
+def study_three_phase(dist=DIST, processes=2, progress=True, samples_per_step=None):
+    """Table III and the load step, one tick per step with the FMI 2.0 FMUs in `dist`, or with
+    `samples_per_step` = N the FMI 3.0 FMUs in `dist`/fmi3 stepped in blocks of N ticks.
+    Returns {"table3": {(row, load): figures}, "sigma_ref": {load: slip}, "load_step":
+    {strategy: run}, "step_reference": run, "wall_s": …}."""
     for kind, name in (("modulator", "DeltaSigmaModulator"), ("motor", "InductionMotor")):
-        PATHS[kind] = pathlib.Path(dist) / f"{name}.fmu"
+        PATHS[kind] = fmu_file(name, dist, fmi3=samples_per_step is not None)
+    block = samples_per_step
     t_start = time.perf_counter()
     sigma_ref = {load: reference_slip(load) for load in LOADS}
-    tasks = [("reference", "reference", load, None) for load in LOADS]
+    tasks = [("reference", "reference", load, None, block) for load in LOADS]
     for key, _, params in ROWS:
         for load in LOADS:
             p = dict(params)
             if key.startswith("motor_fir_matched"):
                 p["design_slip"] = sigma_ref[load]
-            tasks.append(("cell", key, load, p))
-    tasks.append(("step_reference", "reference", None, None))
-    tasks += [("step", key, None, params) for key, _, params, _ in STRATEGIES]
+            tasks.append(("cell", key, load, p, block))
+    tasks.append(("step_reference", "reference", None, None, block))
+    tasks += [("step", key, None, params, block) for key, _, params, _ in STRATEGIES]
     # the long runs first, so that the pool does not end on one of them
     tasks.sort(key=lambda t: not t[0].startswith("step"))
     results = {}
@@ -283,7 +336,7 @@ def study_three_phase(dist=DIST, processes=2, progress=True):
     load_step = {key: results[("step", key, None)] for key, _, _, _ in STRATEGIES}
     return {"table3": table3, "sigma_ref": sigma_ref, "load_step": load_step,
             "step_reference": results[("step_reference", "reference", None)],
-            "wall_s": time.perf_counter() - t_start}
+            "wall_s": time.perf_counter() - t_start, "samples_per_step": samples_per_step}
 
 
 def windowed_snr(run, ref, window=WINDOW):

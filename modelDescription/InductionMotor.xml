@@ -57,6 +57,9 @@
       <Float64 name="i_a_block" valueReference="36" causality="output" variability="continuous" description="Phase a current averaged over each sub-interval of the step" unit="A"><Dimension variable="samples_per_step"/></Float64>
       <Float64 name="i_b_block" valueReference="37" causality="output" variability="continuous" description="Phase b current averaged over each sub-interval of the step" unit="A"><Dimension variable="samples_per_step"/></Float64>
       <Float64 name="i_c_block" valueReference="38" causality="output" variability="continuous" description="Phase c current averaged over each sub-interval of the step" unit="A"><Dimension variable="samples_per_step"/></Float64>
+      <Float64 name="w_m_block" valueReference="39" causality="output" variability="continuous" description="Mechanical speed at the end of each sub-interval of the step" unit="rad/s"><Dimension variable="samples_per_step"/></Float64>
+      <Float64 name="torque_block" valueReference="40" causality="output" variability="continuous" description="Electromagnetic torque at the end of each sub-interval of the step" unit="N.m"><Dimension variable="samples_per_step"/></Float64>
+      <Float64 name="slip_block" valueReference="41" causality="output" variability="continuous" description="Slip (from the speed and f_supply) at the end of each sub-interval of the step"><Dimension variable="samples_per_step"/></Float64>
     </Tool>
   </VendorAnnotations>
 

@@ -1791,6 +1791,7 @@ fn fmi3_null_arrays_and_wrong_value_counts_are_refused() {
         let c = inst.c;
         let vr = kind.some_real();
         let two = [vr, vr];
+        let settable = kind.inputs().first().copied().unwrap_or(vr);
         let (mut r, mut i, b, mut p) = (0.0f64, 0i32, 0u8, null::<c_char>());
         let null_cat = [null::<c_char>()];
         // SAFETY: live instance; every pointer is valid or NULL, arrays hold what is passed.
@@ -1849,9 +1850,15 @@ fn fmi3_null_arrays_and_wrong_value_counts_are_refused() {
                     "fmi3GetFloat64: nValues = 1, but the 2 value references",
                     (f.get_float64)(c, two.as_ptr(), 2, &mut r, 1),
                 ),
+                // A variable settable here (an FMU without inputs: the count is checked on a
+                // parameter, which is refused first for being fixed: still an error).
                 (
-                    "fmi3SetFloat64: nValues = 3, but the 1 value references",
-                    (f.set_float64)(c, &vr, 1, [0.0; 3].as_ptr(), 3),
+                    if kind.inputs().is_empty() {
+                        "fmi3SetFloat64: "
+                    } else {
+                        "fmi3SetFloat64: nValues = 3, but the 1 value references"
+                    },
+                    (f.set_float64)(c, &settable, 1, [0.0; 3].as_ptr(), 3),
                 ),
                 (
                     "fmi3GetFMUState: FMUstate pointer is NULL",

@@ -38,9 +38,11 @@ pub struct InductionMotor {
     torque: f64,
     sim: Option<Sim>,
     /// FMI 3.0 block ports (N = samples_per_step elements): the phase voltages held over each
-    /// sub-interval of a step, the phase currents averaged over each.
+    /// sub-interval of a step, the phase currents averaged over each, and the speed, torque
+    /// and slip at the end of each (`mech_block`: w_m, torque, slip_actual).
     v_block: [Vec<f64>; 3],
     i_block: [Vec<f64>; 3],
+    mech_block: [Vec<f64>; 3],
 }
 
 impl InductionMotor {
@@ -66,31 +68,59 @@ impl InductionMotor {
 
     /// Outputs from the simulator's state after a step (or at initialization).
     fn update_outputs(&mut self, out: Option<StepOutput>) {
-        match &self.sim {
-            Some(Sim::Nonlinear(m)) => {
-                let s = m.state();
-                self.i_s = [s[0], s[1]];
-                self.i_r = [s[2], s[3]];
-                self.w_m = s[4];
-                self.torque = m.torque();
-                self.i_abc = m.i_abc();
-            }
-            Some(Sim::Linearized(m)) => {
-                self.i_abc = m.stator_currents();
-                self.i_s = clarke(self.i_abc);
-                self.i_r = clarke(m.rotor_currents());
-                // Constant speed at the parameter slip; torque from the dq currents as eq. (1).
-                self.w_m = physics::speed_at_slip(self.params.poles, self.slip, self.f_supply);
-                self.torque = physics::electromagnetic_torque(
-                    self.params.poles,
-                    self.params.elec.lm,
-                    self.i_s,
-                    self.i_r,
-                );
-            }
-            None => {}
+        if let Some(sim) = &self.sim {
+            let o = sim_outputs(sim, &self.params, self.slip, self.f_supply);
+            (self.i_abc, self.i_s, self.i_r, self.w_m, self.torque) =
+                (o.i_abc, o.i_s, o.i_r, o.w_m, o.torque);
         }
         self.i_abc_avg = out.map(|o| o.i_abc_avg).unwrap_or(self.i_abc);
+    }
+
+    /// The speed, torque and slip now into element j of the mechanical blocks.
+    fn record_mechanics(&mut self, j: usize) {
+        if let Some(sim) = &self.sim {
+            let o = sim_outputs(sim, &self.params, self.slip, self.f_supply);
+            let slip = physics::slip(self.params.poles, o.w_m, self.f_supply);
+            for (b, x) in self.mech_block.iter_mut().zip([o.w_m, o.torque, slip]) {
+                b[j] = x;
+            }
+        }
+    }
+}
+
+/// The instantaneous outputs of a simulator's state.
+struct SimOutputs {
+    i_abc: [f64; 3],
+    i_s: [f64; 2],
+    i_r: [f64; 2],
+    w_m: f64,
+    torque: f64,
+}
+
+fn sim_outputs(sim: &Sim, params: &MotorParams, slip: f64, f_supply: f64) -> SimOutputs {
+    match sim {
+        Sim::Nonlinear(m) => {
+            let s = m.state();
+            SimOutputs {
+                i_abc: m.i_abc(),
+                i_s: [s[0], s[1]],
+                i_r: [s[2], s[3]],
+                w_m: s[4],
+                torque: m.torque(),
+            }
+        }
+        Sim::Linearized(m) => {
+            let i_abc = m.stator_currents();
+            let (i_s, i_r) = (clarke(i_abc), clarke(m.rotor_currents()));
+            SimOutputs {
+                i_abc,
+                i_s,
+                i_r,
+                // Constant speed at the parameter slip; torque from the dq currents as eq. (1).
+                w_m: physics::speed_at_slip(params.poles, slip, f_supply),
+                torque: physics::electromagnetic_torque(params.poles, params.elec.lm, i_s, i_r),
+            }
+        }
     }
 }
 
@@ -122,12 +152,14 @@ impl CoSimModel for InductionMotor {
             sim: None,
             v_block: [vec![0.0], vec![0.0], vec![0.0]],
             i_block: [vec![0.0], vec![0.0], vec![0.0]],
+            mech_block: [vec![0.0], vec![0.0], vec![0.0]],
         }
     }
 
     fn resize_blocks(&mut self, n: usize) {
         self.v_block = std::array::from_fn(|_| vec![0.0; n]);
         self.i_block = std::array::from_fn(|_| vec![0.0; n]);
+        self.mech_block = std::array::from_fn(|_| vec![0.0; n]);
     }
 
     fn block(&self, r: u32) -> &[f64] {
@@ -137,6 +169,9 @@ impl CoSimModel for InductionMotor {
             vr::V_C_BLOCK => &self.v_block[2],
             vr::I_A_BLOCK => &self.i_block[0],
             vr::I_B_BLOCK => &self.i_block[1],
+            vr::W_M_BLOCK => &self.mech_block[0],
+            vr::TORQUE_BLOCK => &self.mech_block[1],
+            vr::SLIP_BLOCK => &self.mech_block[2],
             _ => &self.i_block[2],
         }
     }
@@ -148,6 +183,9 @@ impl CoSimModel for InductionMotor {
             vr::V_C_BLOCK => &mut self.v_block[2],
             vr::I_A_BLOCK => &mut self.i_block[0],
             vr::I_B_BLOCK => &mut self.i_block[1],
+            vr::W_M_BLOCK => &mut self.mech_block[0],
+            vr::TORQUE_BLOCK => &mut self.mech_block[1],
+            vr::SLIP_BLOCK => &mut self.mech_block[2],
             _ => &mut self.i_block[2],
         }
     }
@@ -295,6 +333,14 @@ impl CoSimModel for InductionMotor {
         for (b, i) in self.i_block.iter_mut().zip(self.i_abc) {
             b.fill(i);
         }
+        let slip = self.slip_actual();
+        for (b, x) in self
+            .mech_block
+            .iter_mut()
+            .zip([self.w_m, self.torque, slip])
+        {
+            b.fill(x);
+        }
         ctx.info(&format!(
             "{} motor ready{}",
             if self.model == motormodel::NONLINEAR {
@@ -349,6 +395,7 @@ impl CoSimModel for InductionMotor {
                     *s += i;
                 }
                 last = o.i_abc;
+                self.record_mechanics(j);
             }
             StepOutput {
                 i_abc: last,
@@ -356,6 +403,16 @@ impl CoSimModel for InductionMotor {
             }
         };
         self.update_outputs(Some(out));
+        if n == 1 {
+            let slip = self.slip_actual();
+            for (b, x) in self
+                .mech_block
+                .iter_mut()
+                .zip([self.w_m, self.torque, slip])
+            {
+                b[0] = x;
+            }
+        }
         if self
             .i_abc
             .iter()

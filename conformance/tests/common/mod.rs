@@ -40,7 +40,7 @@ fn fmus() -> &'static [Fmu] {
                 let xml = fmi_build::source_xml(&e.model);
                 let md = fmi_build::parse(&xml).unwrap_or_else(|err| panic!("{}: {err}", e.model));
                 Fmu {
-                    guid: fmi_build::guid(&xml),
+                    guid: fmi_build::fmi2_guid(&xml),
                     variables: md.variables.iter().map(fmi_build::layer_variable).collect(),
                     fmi3_only: md.fmi3_variables.len(),
                     crate_name: e.crate_name(),
