@@ -76,11 +76,13 @@ class FmuFile:
         return self.selectors[variable][item]
 
     def new_instance(self, name, callbacks=None):
-        """A fresh instance, instantiated (not yet set up); FMI 2.0 or 3.0 as the FMU is."""
+        """A fresh instance, instantiated (not yet set up); FMI 2.0 or 3.0 as the FMU is.
+        `callbacks`: FMI 2.0 an fmi2CallbackFunctions, FMI 3.0 a log function
+        (instanceEnvironment, status, category, message)."""
         if self.fmi3:
             fmu = FMU3Slave(guid=self.md.guid, unzipDirectory=self.unzipdir,
                             modelIdentifier=self.md.coSimulation.modelIdentifier, instanceName=name)
-            fmu.instantiate()
+            fmu.instantiate(logMessage=callbacks)
             return fmu
         fmu = FMU2Slave(guid=self.md.guid, unzipDirectory=self.unzipdir,
                         modelIdentifier=self.md.coSimulation.modelIdentifier, instanceName=name)
@@ -99,8 +101,8 @@ class FmuFile:
         return fmu
 
     def library_path(self):
-        from fmpy import platform, sharedLibraryExtension
-        return os.path.join(self.unzipdir, "binaries", platform,
+        from fmpy import platform, platform_tuple, sharedLibraryExtension
+        return os.path.join(self.unzipdir, "binaries", platform_tuple if self.fmi3 else platform,
                             self.md.coSimulation.modelIdentifier + sharedLibraryExtension)
 
 

@@ -227,3 +227,27 @@ def test_coupling_at_one_tick_is_the_table2_cell(table2):
 def test_switching_rate_is_reported_per_cell(table2):
     for (i, j), st in table2["status"].items():
         assert 0.3e5 < st["switching_rate"] <= 1e5, (i, j, st)
+
+
+# --- block steps (FMI 3.0 block ports) ---------------------------------------------------------
+@pytest.fixture(scope="session")
+def table2_blocks(modulator_fmu, motor_fmu):
+    from drive_study.fmu import fmu_file
+    return tables.table2(fmu_file("DeltaSigmaModulator", fmi3=True), fmu_file("InductionMotor", fmi3=True),
+                         processes=1, keep_traces=(), progress=False, samples_per_step=1000)
+
+
+@pytest.mark.parametrize("cell", CELLS, ids=cell_id)
+def test_table2_cell_with_blocks_of_1000_ticks_is_the_one_tick_cell(table2, table2_blocks, cell):
+    """Steps of 1000 ticks through the FMI 3.0 block ports (the study's default) give the
+    one-tick FMI 2.0 run's cell bit for bit, and the same switching rate and overload flag."""
+    assert table2_blocks["snr"][cell] == table2["snr"][cell]
+    a, b = table2_blocks["status"][cell], table2["status"][cell]
+    assert (a["overload"], a["y_peak"]) == (b["overload"], b["y_peak"])
+    assert a["switching_rate"] == pytest.approx(b["switching_rate"], rel=1e-14)  # count / end time
+
+
+@pytest.mark.parametrize("n", coupling.BLOCK_TICKS)
+def test_coupling_block_rows_are_the_one_tick_cell(table2, n):
+    out = coupling.run_blocks("motor_fir_0.6", 0.6, n)
+    assert out["snr_db"] == table2["snr"][3, 2]

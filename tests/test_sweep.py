@@ -238,3 +238,21 @@ def test_summary_prints_pareto_entries_apart():
     assert distinct_decimals([60.41, 60.44, 60.38]) == 2
     assert distinct_decimals([58.5, 60.8]) == 1
     assert distinct_decimals([60.4012, 60.4013, 60.4014], most=4) == 4
+
+
+def test_the_fmi3_block_sweep_gives_the_one_tick_cells(fmus, tmp_path):
+    """The default sweep (FMI 3.0 FMUs, steps of up to 1000 ticks through the block ports) and
+    --one-tick (the FMI 2.0 FMUs) give the same cells bit for bit, with an infeasible design's
+    row naming the modulator in both."""
+    out3, out2 = tmp_path / "fmi3", tmp_path / "fmi2"
+    grid = ["--ntf", "delsig,motor_fir", "--h-inf", "1.5,1.0000001", "--slip", "0.33", *SHORT, "--workers", 1]
+    sweep(*grid, "--out", out3)
+    sweep(*grid, "--one-tick", "--out", out2)
+    a, b = rows(out3), rows(out2)
+    assert len(a) == len(b) == 4
+    for x, y in zip(a, b):
+        for col in ("ntf_design", "h_inf", "slip", "snr_db", "predicted_snr_db", "y_peak", "overload"):
+            assert x[col] == y[col], (col, x, y)
+        assert x["error"].startswith("modulator: ") == y["error"].startswith("modulator: ")
+        if not x["error"]:
+            assert float(x["switching_rate"]) == pytest.approx(float(y["switching_rate"]), rel=1e-14)

@@ -67,3 +67,27 @@ def test_windowed_snr_covers_the_run():
 
 PINNED_SNR_DB = 37.2450  # recorded 2026-12-15
 PINNED_SNR_NO_FUNDAMENTAL_DB = 40.8136  # recorded 2026-12-15
+
+
+def test_a_table3_cell_with_blocks_is_the_one_tick_cell():
+    """FIR σd = 0.2 at 5.08 N·m over 0.2 s in steps of 1000 ticks (FMI 3.0 block ports, three
+    modulators and the nonlinear motor): the same currents, levels and slips per tick as one
+    tick per step, so the same Table III figures."""
+    from drive_study.fmu import fmu_file
+    one = tp.run_drive(CELL, tp._constant(5.08), N)
+    saved = dict(tp.PATHS)
+    try:
+        tp.PATHS.update(modulator=fmu_file("DeltaSigmaModulator", fmi3=True), motor=fmu_file("InductionMotor", fmi3=True))
+        blk = tp.run_drive(CELL, tp._constant(5.08), N, block=1000)
+        ref_blk, slip_blk = tp.run_reference(tp._constant(5.08), N, block=1000)
+    finally:
+        tp.PATHS.update(saved)
+    ref_one, slip_one = tp.run_reference(tp._constant(5.08), N)
+    for key in ("i", "v_a", "slip"):
+        assert np.array_equal(one[key], blk[key]), key
+    assert np.array_equal(ref_one, ref_blk) and np.array_equal(slip_one, slip_blk)
+    assert one["fundamental_gain"] == blk["fundamental_gain"]
+    # the same level changes; the rate divides by the end time, which the step sizes reach by
+    # different roundings (k·h + h against k·h + 1000·h): the last bit may differ
+    assert one["switching_rate"] == pytest.approx(blk["switching_rate"], rel=1e-14)
+    assert one["overload"] == blk["overload"]

@@ -6,7 +6,7 @@ import os
 import pathlib
 import time
 
-from ..fmu import MODULATOR_FMU, MOTOR_FMU, open_fmu
+from ..fmu import fmu_file, open_fmu
 from .cluster import log, run_dask
 from .grid import PARAMS, bool_list, build_grid, cell_key, float_list, fmu_defaults, int_list, ntf_list, resolve_ntf
 from .plot import plot
@@ -91,10 +91,14 @@ def parser():
                    help="JSON object of motor parameters {\"Rs\": …, \"Rr\": …, \"Ls\": …, \"Lr\": …, "
                         "\"Lm\": …} (Ohm, H; any subset), applied to both motors (Rs …) and to the "
                         "modulator's design and prediction (motor_Rs …); default: the FMUs' defaults")
-    r.add_argument("--modulator", default=str(MODULATOR_FMU), metavar="FMU",
-                   help="modulator FMU (default dist/DeltaSigmaModulator.fmu)")
-    r.add_argument("--motor", default=str(MOTOR_FMU), metavar="FMU",
-                   help="motor FMU (default dist/InductionMotor.fmu)")
+    r.add_argument("--one-tick", dest="one_tick", action="store_true",
+                   help="the FMI 2.0 FMUs (dist/*.fmu), one tick per fmi2DoStep, instead of the FMI 3.0 "
+                        "FMUs (dist/fmi3/*.fmu) in steps of up to 1000 ticks through their block ports "
+                        "(the same cells bit for bit, about 30 times faster)")
+    r.add_argument("--modulator", default=None, metavar="FMU",
+                   help="modulator FMU, FMI 2.0 or 3.0 (default dist/fmi3/DeltaSigmaModulator.fmu; --one-tick: the FMI 2.0 one)")
+    r.add_argument("--motor", default=None, metavar="FMU",
+                   help="motor FMU, FMI 2.0 or 3.0 (default dist/fmi3/InductionMotor.fmu; --one-tick: dist/InductionMotor.fmu)")
     d = p.add_argument_group("Dask")
     x = d.add_mutually_exclusive_group()
     x.add_argument("--workers", type=int, default=None, metavar="N",
@@ -146,8 +150,9 @@ def main(argv=None):
     if args.upload_fmus and not args.scheduler:
         raise SystemExit("--upload-fmus goes with --scheduler (a LocalCluster reads the FMUs in place)")
     args.workers = args.workers or _cores()
-    args.modulator = str(pathlib.Path(args.modulator).resolve())
-    args.motor = str(pathlib.Path(args.motor).resolve())
+    fmi3 = not args.one_tick
+    args.modulator = str(pathlib.Path(args.modulator or fmu_file("DeltaSigmaModulator", fmi3=fmi3)).resolve())
+    args.motor = str(pathlib.Path(args.motor or fmu_file("InductionMotor", fmi3=fmi3)).resolve())
     for f in (args.modulator, args.motor):
         if not os.path.isfile(f):
             raise SystemExit(f"{f} missing: run scripts/build-fmus first")

@@ -12,9 +12,9 @@ import time
 
 from fmpy.fmi1 import FMICallException
 
-from ..fmu import initialize, open_fmu
+from ..fmu import get_booleans, get_reals, initialize, open_fmu
 from ..paper import LINEARIZED, snr_db
-from ..tables import fed_loop, ideal_loop
+from ..tables import fed_block_loop, fed_loop, ideal_block_loop, ideal_loop
 from .grid import BAND_ZERO_VAR, DESIGN_COLUMNS, PARAMS, RESULTS
 from .store import PYTHON_ERROR
 
@@ -82,7 +82,17 @@ class Runner:
         return f"{role}#{os.getpid()}.{self.id}"
 
     def _fresh(self, role, fmu_file):
-        return fmu_file.new_instance(self._name(role), callbacks=_callbacks())
+        if not fmu_file.fmi3:
+            return fmu_file.new_instance(self._name(role), callbacks=_callbacks())
+        name = self._name(role)
+
+        def log(_env, status, _category, message):   # FMI 3.0: one callback per instance
+            text = message.decode("utf-8", "replace") if message else ""
+            with _LOG_LOCK:
+                buf = _LOG.setdefault(name, [])
+                buf.append((int(status), text))
+                del buf[:-20]
+        return fmu_file.new_instance(name, callbacks=log)
 
     def _instance(self, role, fmu_file):
         """The role's instance, back in the instantiated state (fmi2Reset, or a new one)."""
@@ -118,13 +128,14 @@ class Runner:
                     return text.replace("\n", " ").strip()
         return f"{type(exc).__name__}: {exc}".replace("\n", " ")
 
-    def initialize(self, role, params):
-        """`role`'s instance with `params` set, initialized; raises FmuError with the FMU's log."""
+    def initialize(self, role, params, samples_per_step=None):
+        """`role`'s instance with `params` set (and, FMI 3.0, `samples_per_step`), initialized;
+        raises FmuError with the FMU's log."""
         fmu_file = self.mod if role == "modulator" else self.motor
         self._clear_log(role)
         try:
             fmu = self._instance(role, fmu_file)
-            initialize(fmu, fmu_file, params)
+            initialize(fmu, fmu_file, params, samples_per_step=samples_per_step)
         except Exception as exc:
             raise FmuError(f"{role}: {self.error_text(role, exc)}") from exc
         return fmu
@@ -163,6 +174,14 @@ def n_steps(settings, fs):
     return int(round(settings["seconds"] * fs)), int(round(settings["skip"] * fs))
 
 
+def block_length(fmu_file, n, most=1000):
+    """Ticks per step: one for an FMI 2.0 FMU, else the largest divisor of the run's n ticks up
+    to `most` (FMI 3.0 block ports; every block run gives the one-tick run's values)."""
+    if not fmu_file.fmi3:
+        return None
+    return max(d for d in range(1, min(n, most) + 1) if n % d == 0)
+
+
 def motor_params(settings, slip):
     p = {**LINEARIZED, "slip": slip}
     p.update(settings.get("motor_params") or {})
@@ -190,12 +209,13 @@ def reference_task(settings, slip, fs):
     r = runner(settings)
     n, _ = n_steps(settings, fs)
     h = 1.0 / fs
+    block = block_length(r.motor, n)
     try:
-        fmu = r.initialize("reference motor", motor_params(settings, slip))
+        fmu = r.initialize("reference motor", motor_params(settings, slip), block)
     except FmuError as exc:
         return {"error": str(exc)}
     try:
-        i_ref = ideal_loop(fmu, r.motor, n, h)
+        i_ref = ideal_loop(fmu, r.motor, n, h) if block is None else ideal_block_loop(fmu, r.motor, n, block, h)
     except FMICallException as exc:
         return {"error": f"reference motor: {r.error_text('reference motor', exc)}"}
     finally:
@@ -230,15 +250,18 @@ def _run_cell(cell, settings, i_ref):
     fs, slip = float(cell["fs"]), float(cell["slip"])
     n, k_start = n_steps(settings, fs)
     h = 1.0 / fs
-    mod = r.initialize("modulator", modulator_params(cell, settings, r))
+    block = block_length(r.mod, n)
+    mod = r.initialize("modulator", modulator_params(cell, settings, r), block)
     try:
-        out["predicted_snr_db"] = mod.getReal([r.mod.vr["predicted_snr_db"]])[0]
-        fed = r.initialize("fed motor", motor_params(settings, slip))
+        out["predicted_snr_db"] = get_reals(mod, r.mod, "predicted_snr_db")[0]
+        fed = r.initialize("fed motor", motor_params(settings, slip), block)
         try:
-            i, _ = fed_loop(mod, r.mod, fed, r.motor, n, h)
-            out["overload"] = bool(mod.getBoolean([r.mod.vr["overload"]])[0])
-            out["y_peak"], out["switching_rate"] = mod.getReal(
-                [r.mod.vr["y_peak"], r.mod.vr["switching_rate"]])
+            if block is None:
+                i, _ = fed_loop(mod, r.mod, fed, r.motor, n, h)
+            else:
+                i, _ = fed_block_loop(mod, r.mod, fed, r.motor, n, block, h)
+            out["overload"] = get_booleans(mod, r.mod, "overload")[0]
+            out["y_peak"], out["switching_rate"] = get_reals(mod, r.mod, "y_peak", "switching_rate")
         except FMICallException as exc:
             role = getattr(exc, "instance", "modulator")
             text = r.error_text(role, exc)
