@@ -100,6 +100,23 @@ class FmuFile:
             raise
         return fmu
 
+    def reused(self, role, params=None, samples_per_step=None):
+        """This process's instance for `role`, reset (fmi2Reset/fmi3Reset) and initialized with
+        `params` anew: fmpy needs ~20 ms to create an instance (it binds every FMI function),
+        a reset takes microseconds. Give it back with `release`, not `close`."""
+        pool = self.__dict__.setdefault("_pool", {})
+        fmu = pool.get(role)
+        if fmu is None:
+            fmu = pool[role] = self.new_instance(role)
+        else:
+            fmu.reset()
+        try:
+            initialize(fmu, self, params, samples_per_step=samples_per_step)
+        except Exception:
+            pool.pop(role).freeInstance()
+            raise
+        return fmu
+
     def library_path(self):
         from fmpy import platform, platform_tuple, sharedLibraryExtension
         return os.path.join(self.unzipdir, "binaries", platform_tuple if self.fmi3 else platform,
@@ -170,6 +187,11 @@ def open_fmu(path):
 def close(fmu):
     fmu.terminate()
     fmu.freeInstance()
+
+
+def release(fmu):
+    """Ends the run of an instance from `FmuFile.reused` (the next `reused` resets it)."""
+    fmu.terminate()
 
 
 class Port:

@@ -5,6 +5,7 @@ Table II a Gauss-Seidel co-simulation at h = 1/fs: modulator → linearized moto
 linearized motor fed the ideal reference, SNR of the step-averaged currents.
 """
 import csv
+import functools
 import json
 import math
 import multiprocessing
@@ -15,7 +16,7 @@ import numpy as np
 from fmpy.fmi1 import FMICallException
 from fmpy.fmi2 import fmi2True
 
-from .fmu import MODULATOR_FMU, MOTOR_FMU, BlockPort, Port, close, get_booleans, get_reals, open_fmu
+from .fmu import MODULATOR_FMU, MOTOR_FMU, BlockPort, Port, close, get_booleans, get_reals, open_fmu, release
 from .paper import AMPLITUDE, DESIGNS, FREQUENCY, K_START, LINEARIZED, N_STEPS, PAPER_TABLE1, PAPER_TABLE2, SLIPS, H, snr_db
 
 
@@ -115,11 +116,15 @@ def fed_loop(mod, mod_file, fed, motor_file, n_steps, h=H):
     return i, v
 
 
+@functools.lru_cache(maxsize=8)
 def reference_voltages(n_steps, h=H):
     """v_ref(t_k), t_k = k·h, k < n_steps, computed with math.sin as the one-tick loops do (the
-    DELSIG bitstream depends on the last bit of its input: block runs must feed the same doubles)."""
+    DELSIG bitstream depends on the last bit of its input: block runs must feed the same
+    doubles). Computed once per (n_steps, h); read-only."""
     w = 2.0 * math.pi * FREQUENCY
-    return np.array([AMPLITUDE * math.sin(w * (k * h)) for k in range(n_steps)])
+    v = np.array([AMPLITUDE * math.sin(w * (k * h)) for k in range(n_steps)])
+    v.flags.writeable = False
+    return v
 
 
 def _blocks(n_steps, n):
@@ -180,13 +185,13 @@ def simulate_ideal(motor_path, slip, n_steps=N_STEPS, samples_per_step=None):
     """i_a_avg per tick of a linearized motor fed v_ref itself (the ideal drive); one tick per
     step, or blocks of `samples_per_step` ticks (an FMI 3.0 `motor_path`)."""
     motor = open_fmu(str(motor_path))
-    fmu = motor.instantiate("ideal", {**LINEARIZED, "slip": slip}, samples_per_step=samples_per_step)
+    fmu = motor.reused("ideal", {**LINEARIZED, "slip": slip}, samples_per_step=samples_per_step)
     try:
         if samples_per_step is None:
             return ideal_loop(fmu, motor, n_steps)
         return ideal_block_loop(fmu, motor, n_steps, samples_per_step)
     finally:
-        close(fmu)
+        release(fmu)
 
 
 def simulate_fed(modulator_path, motor_path, design_params, slip, n_steps=N_STEPS, samples_per_step=None):
@@ -194,8 +199,12 @@ def simulate_fed(modulator_path, motor_path, design_params, slip, n_steps=N_STEP
     step or blocks of `samples_per_step` ticks (FMI 3.0 FMUs). Returns (i_a_avg of the fed
     motor, modulator v_out) per tick, and the modulator's status."""
     mod_file, motor_file = open_fmu(str(modulator_path)), open_fmu(str(motor_path))
-    mod = mod_file.instantiate("modulator", design_params, samples_per_step=samples_per_step)
-    fed = motor_file.instantiate("fed", {**LINEARIZED, "slip": slip}, samples_per_step=samples_per_step)
+    mod = mod_file.reused("modulator", design_params, samples_per_step=samples_per_step)
+    try:
+        fed = motor_file.reused("fed", {**LINEARIZED, "slip": slip}, samples_per_step=samples_per_step)
+    except Exception:
+        release(mod)
+        raise
     try:
         if samples_per_step is None:
             i, v = fed_loop(mod, mod_file, fed, motor_file, n_steps)
@@ -203,8 +212,8 @@ def simulate_fed(modulator_path, motor_path, design_params, slip, n_steps=N_STEP
             i, v = fed_block_loop(mod, mod_file, fed, motor_file, n_steps, samples_per_step)
         status = modulator_status(mod, mod_file)
     finally:
-        close(mod)
-        close(fed)
+        release(mod)
+        release(fed)
     return i, v, status
 
 

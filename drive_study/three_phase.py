@@ -157,9 +157,9 @@ class _Legs:
             close(f)
 
 
-def reference_slip(load):
+def reference_slip(load, block=None):
     """The slip of the steady start (the reference motor's operating point)."""
-    m = _Motor("probe", load)
+    m = _Motor("probe", load, n=block)
     try:
         return m.slip()
     finally:
@@ -300,7 +300,7 @@ def study_three_phase(dist=DIST, processes=2, progress=True, samples_per_step=No
         PATHS[kind] = fmu_file(name, dist, fmi3=samples_per_step is not None)
     block = samples_per_step
     t_start = time.perf_counter()
-    sigma_ref = {load: reference_slip(load) for load in LOADS}
+    sigma_ref = {load: reference_slip(load, block) for load in LOADS}
     tasks = [("reference", "reference", load, None, block) for load in LOADS]
     for key, _, params in ROWS:
         for load in LOADS:

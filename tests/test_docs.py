@@ -107,11 +107,16 @@ def sh_skip_reason(code):
 
 
 @pytest.mark.parametrize("code", readme_sh_blocks(), ids=lambda c: c.strip().split()[0])
-def test_readme_shell_block_runs(code):
+def test_readme_shell_block_runs(code, tmp_path):
+    """Run in a directory that links the repository's entries but results/, so that what a
+    block writes there (e.g. results/sweep) starts empty, as on a fresh clone."""
     why = sh_skip_reason(code)
     if why is not None:
         pytest.skip(why)
-    proc = subprocess.run(["bash", "-euo", "pipefail", "-c", code], cwd=ROOT, capture_output=True, text=True,
+    for entry in ROOT.iterdir():
+        if entry.name != "results":
+            (tmp_path / entry.name).symlink_to(entry)
+    proc = subprocess.run(["bash", "-euo", "pipefail", "-c", code], cwd=tmp_path, capture_output=True, text=True,
                           timeout=TIMEOUT_S)
     assert proc.returncode == 0, f"exit status {proc.returncode}\n{proc.stdout[-3000:]}\n{proc.stderr[-3000:]}"
 

@@ -1,0 +1,134 @@
+"""Wall-clock benchmarks of the Python side (`scripts/bench` runs this after the Rust bench):
+
+  table2_fmpy_blocks_s     Table II (12 cells + 3 references) through fmpy, FMI 3.0 FMUs in
+                           steps of 1000 ticks (block ports), one process
+  table2_fmpy_one_tick_s   the same, FMI 2.0 FMUs one tick per fmi2DoStep, 2 processes
+  table2_pydsm_s           the paper authors' monolithic pipeline on the same cells: pydsm's
+                           simulateDSM on each FMU NTF, scipy.signal.lfilter through Ŷ(z)
+                           (bilinear eq. (2)) for the fed and the ideal current
+  three_phase_fmpy_blocks_s  Table III + the load step through fmpy with blocks, 2 processes
+  sweep_100_cells_s        the README's 100-cell sweep on a LocalCluster of 2 workers (blocks)
+
+Usage: python -m drive_study.bench [--quick] [--no-sweep]   (median of the runs, min…max)
+"""
+import argparse
+import json
+import math
+import pathlib
+import shutil
+import statistics
+import subprocess
+import sys
+import tempfile
+import time
+import warnings
+
+import numpy as np
+
+from . import tables, three_phase
+from .fmu import ROOT, fmu_file, open_fmu
+from .paper import AMPLITUDE, DESIGNS, FREQUENCY, K_START, N_STEPS, SLIPS, H, snr_db
+
+TARGETS = {"table2_fmpy_blocks_s": 0.3, "three_phase_fmpy_blocks_s": 4.0, "sweep_100_cells_s": 6.0}
+SWEEP_100 = ["--ntf", "delsig,motor_fir", "--order", "3,4,5,6", "--h-inf", "1.3,1.5", "--fir-order", "8,16",
+             "--design-slip", "0.043,0.2,0.6", "--slip", "0.043,0.1,0.2,0.4,0.6", "--workers", "2"]
+
+
+def table2_blocks():
+    tables.table2(fmu_file("DeltaSigmaModulator", fmi3=True), fmu_file("InductionMotor", fmi3=True),
+                  processes=1, keep_traces=(), progress=False, samples_per_step=1000)
+
+
+def table2_one_tick():
+    tables.table2(processes=2, keep_traces=(), progress=False)
+
+
+def yhat(slip, fs=1.0 / H, Rs=17.7, Rr=13.8, Ls=0.4592, Lr=0.457, Lm=0.4425):
+    """Ŷ(z) = Y(s) of eq. (2) through the bilinear transform at fs: (b, a)."""
+    from scipy.signal import bilinear
+    delta = 1.0 - Lm ** 2 / (Ls * Lr)
+    return bilinear([slip / Ls, Rr / (Ls * Lr)], [slip * delta, Rr / Lr + slip * Rs / Ls, Rr * Rs / (Lr * Ls)], fs)
+
+
+def fmu_ntfs():
+    """The zeros and poles of the four Table II designs, from the modulator FMU."""
+    out = {}
+    for key, _, params in DESIGNS:
+        ntf = tables.predict(tables.MODULATOR_FMU, params, 0.2)["ntf"]
+        out[key] = (np.array([complex(*z) for z in ntf["zeros"]]), np.array([complex(*p) for p in ntf["poles"]]))
+    return out
+
+
+def table2_pydsm(ntfs):
+    """The 12 cells by pydsm + lfilter: the time of what a monolithic script does."""
+    from pydsm.delsig import simulateDSM
+    from scipy.signal import lfilter
+    w = 2.0 * math.pi * FREQUENCY
+    v_ref = np.array([AMPLITUDE * math.sin(w * (k * H)) for k in range(N_STEPS)])
+    filters = {s: yhat(s) for s in SLIPS}
+    refs = {s: lfilter(*filters[s], v_ref) for s in SLIPS}
+    out = {}
+    with warnings.catch_warnings():
+        warnings.simplefilter("ignore")
+        for key, (z, p) in ntfs.items():
+            v = simulateDSM(v_ref / 320.0, (z, p, 1.0), 2)[0] * 320.0
+            for s in SLIPS:
+                out[key, s] = snr_db(lfilter(*filters[s], v), refs[s], K_START)
+    return out
+
+
+def three_phase_blocks():
+    three_phase.study_three_phase(processes=2, progress=False, samples_per_step=1000)
+
+
+def sweep_100():
+    out = pathlib.Path(tempfile.mkdtemp(prefix="bench-sweep-"))
+    try:
+        t0 = time.perf_counter()
+        subprocess.run([str(ROOT / "scripts" / "sweep"), *SWEEP_100, "--out", str(out)], check=True,
+                       capture_output=True, text=True)
+        return time.perf_counter() - t0
+    finally:
+        shutil.rmtree(out, ignore_errors=True)
+
+
+def timed(fn, runs):
+    walls = []
+    for _ in range(runs):
+        open_fmu.cache_clear()          # a fresh master: extract the FMUs again
+        t0 = time.perf_counter()
+        fn()
+        walls.append(time.perf_counter() - t0)
+    return walls
+
+
+def main(argv=None):
+    ap = argparse.ArgumentParser(prog="python -m drive_study.bench", description=__doc__.split("\n\n")[0])
+    ap.add_argument("--quick", action="store_true", help="one run of each (default: 3, the sweep once)")
+    ap.add_argument("--no-sweep", action="store_true", help="skip the 100-cell sweep (about 10 s)")
+    args = ap.parse_args(argv)
+    runs = 1 if args.quick else 3
+    ntfs = fmu_ntfs()
+    results = {
+        "table2_fmpy_blocks_s": timed(table2_blocks, runs),
+        "table2_fmpy_one_tick_s": timed(table2_one_tick, 1),
+        "table2_pydsm_s": timed(lambda: table2_pydsm(ntfs), runs),
+        "three_phase_fmpy_blocks_s": timed(three_phase_blocks, 1 if args.quick else 2),
+    }
+    if not args.no_sweep:
+        results["sweep_100_cells_s"] = [sweep_100()]
+    med = {k: statistics.median(v) for k, v in results.items()}
+    print(f"{'figure':<28} {'median':>9} {'min…max':>17} {'runs':>4} {'target':>8}")
+    for k, v in results.items():
+        target = TARGETS.get(k)
+        verdict = "" if target is None else ("MET" if med[k] <= target else "MISSED")
+        print(f"{k:<28} {med[k]:9.3f} {min(v):8.3f}…{max(v):<8.3f} {len(v):4d} "
+              f"{'' if target is None else f'≤ {target:g}':>8} {verdict}")
+    print(f"ratios: one tick / blocks {med['table2_fmpy_one_tick_s'] / med['table2_fmpy_blocks_s']:.1f}, "
+          f"pydsm / blocks {med['table2_pydsm_s'] / med['table2_fmpy_blocks_s']:.2f}")
+    print(json.dumps({k: round(x, 4) for k, x in med.items()}))
+    return 0
+
+
+if __name__ == "__main__":
+    sys.exit(main())
