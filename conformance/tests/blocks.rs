@@ -277,4 +277,7 @@ fn fmu_state_across_block_steps_is_exact() {
     assert_eq!(mo.set_state(&dmo), OK);
     let third: Vec<Vec<u64>> = (5..10).map(step).collect();
     assert_eq!(first, third, "serialized FMU state");
+    for (inst, st) in [(&m, sm), (&mo, smo), (&m, dm), (&mo, dmo)] {
+        assert_eq!(inst.free_state(st), OK);
+    }
 }
