@@ -173,6 +173,12 @@ def get_reals(fmu, fmu_file, *names):
     return list(fmu.getFloat64(vrs) if fmu_file.fmi3 else fmu.getReal(vrs))
 
 
+def get_string(fmu, fmu_file, name):
+    """The String variable `name` of an instance (fmpy gives bytes for FMI 2.0, str for 3.0)."""
+    value = fmu.getString([fmu_file.vr[name]])[0]
+    return value.decode("utf-8") if isinstance(value, bytes) else value
+
+
 def get_booleans(fmu, fmu_file, *names):
     """The Boolean variables `names` of an instance (either version), a list of bool."""
     return [bool(b) for b in fmu.getBoolean([fmu_file.vr[n] for n in names])]

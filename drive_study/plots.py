@@ -163,3 +163,50 @@ def fig_load_step(path, r):
     fig.tight_layout()
     fig.savefig(path, dpi=110)
     plt.close(fig)
+
+
+def fig_pwm_vs_dsm(path, r):
+    """SNR of the phase current against the switching rate, one curve per family, per load."""
+    from .pwm import DSM_ROWS, PWM_ROWS, cells
+    from .three_phase import LOADS
+    plt = mpl()
+    fig, axes = plt.subplots(1, len(LOADS), figsize=(14, 4.6), sharey=True)
+    styles = {"delsig": ("black", "o-"), "motor_fir_0.2_bz": ("tab:green", "s-"),
+              "pwm_natural": ("tab:red", "^--"), "pwm_regular_symmetric": ("tab:purple", "v--")}
+    for ax, load in zip(axes, LOADS):
+        for key, lab, _ in DSM_ROWS + PWM_ROWS:
+            pts = sorted((r["table4"][(key, rate, load)]["switching_rate"] / 1e3, r["table4"][(key, rate, load)]["snr_db"])
+                         for _, k, rate in cells() if k == key)
+            color, style = styles[key]
+            ax.plot(*zip(*pts), style, color=color, label=lab, ms=5)
+        ax.set_xscale("log")
+        ax.set_xlabel("switching rate of a leg [kHz]")
+        ax.set_title(f"Λ = {load} N·m")
+    axes[0].set_ylabel("SNR of i_a [dB]")
+    axes[0].legend(fontsize=8, loc="lower right")
+    fig.suptitle("ΔΣ against PWM: three-phase nonlinear drive, 192 V, 50 Hz (reference motor on the ideal supply)")
+    fig.tight_layout()
+    fig.savefig(path, dpi=120)
+    plt.close(fig)
+
+
+def fig_spectra(path, r):
+    """Spectra of the current error of the cells in pwm.SPECTRA (≈ 60 kHz switching each)."""
+    from .pwm import SPECTRA, SPECTRUM_LOAD, label
+    plt = mpl()
+    fig, ax = plt.subplots(figsize=(10, 5))
+    for (key, rate), color in zip(SPECTRA, ("tab:red", "black", "tab:green")):
+        c = r["table4"][(key, rate, SPECTRUM_LOAD)]
+        freq, spec = c["spectrum"]
+        keep = freq > 0
+        ax.semilogx(freq[keep], 20 * np.log10(np.maximum(spec[keep], 1e-12)), color=color, lw=0.7, alpha=0.85,
+                    label=f"{label(key)}, {rate / 1e3:g} kHz ({c['switching_rate'] / 1e3:.1f} kHz switching; "
+                          f"largest line above 100 Hz {c['spectral_peak_db']:.1f} dB)")
+    ax.set_xlabel("frequency [Hz]")
+    ax.set_ylabel("current error, dB re the fundamental of i_a")
+    ax.set_ylim(-160, 0)
+    ax.set_title(f"Spectrum of the phase-a current error (Hann window over [0.2, 0.7) s), Λ = {SPECTRUM_LOAD} N·m")
+    ax.legend(fontsize=8, loc="upper left")
+    fig.tight_layout()
+    fig.savefig(path, dpi=120)
+    plt.close(fig)

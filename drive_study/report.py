@@ -245,10 +245,10 @@ def coupling_section(c, t2):
     blk = [c["steps"][(k, s, 1.0)]["block_snr_db"] for k, s in STEP_CELLS]
     real10 = [c["steps"][(k, s, 10.0)]["snr_db"] for k, s in STEP_CELLS]
     if c.get("blocks"):
-        same = all(c["blocks"][(k, s, n)]["snr_db"] == c["steps"][(k, s, 1.0)]["snr_db"] for (k, s, n) in c["blocks"])
+        same = all(c["blocks"][(k, s, n)]["snr_db"] == t2["snr"][row[k], col[s]] for (k, s, n) in c["blocks"])
         lines += ["", "The rows marked *FMI 3.0 blocks* step the FMI 3.0 FMUs by n ticks through their block ports",
                   "(`samples_per_step` = n: the modulator's `v_out_block`, each tick's level, drives the motor's",
-                  "`v_a_block`): the motor gets the bitstream itself, and the cells are the one-tick cells "
+                  "`v_a_block`): the motor gets the bitstream itself, and the cells are the Table II cells "
                   + ("exactly (bit for bit)." if same else "— NOT exactly: a bug."),
                   "A master that steps by a block gets the paper's numbers without a 10 µs communication step."]
     lines += ["", f"At one tick per step the cells are the Table II cells ({one[0]:.2f} and {one[1]:.2f} dB; "
@@ -376,7 +376,10 @@ def three_phase_section(r):
         "### Load step", "",
         f"At t = {STEP_TIME} s the load goes from {STEP_LOADS[0]} to {STEP_LOADS[1]} N·m (start settled at {STEP_LOADS[0]} N·m);",
         f"run to {STEP_SECONDS} s. The tracking master low-passes the driven motor's `slip_actual` (τ = {TRACK_TAU * 1e3:g} ms)",
-        f"and sets `design_slip` on the three modulators when it has moved by more than {TRACK_THRESHOLD}.",
+        f"and sets `design_slip` on the three modulators when it has moved by more than {TRACK_THRESHOLD}"
+        + (f" (checked at the end of each step: every {r['samples_per_step']} ticks here, the run in FMI 3.0 block steps;"
+           " one tick per step checks after every tick, so its re-designs come up to one step earlier)."
+           if r.get("samples_per_step") else "."),
         "`results/load_step.csv` and `load_step.png` hold the windowed SNR, the slips and the design slip in force.", "",
         "| strategy | SNR before (dB) | SNR last 0.5 s (dB) | same, 50 Hz removed | slip at the end (ref) | re-designs | first re-design after the step | design wall time |",
         "|---|---:|---:|---:|---|---:|---|---|"]
@@ -400,3 +403,78 @@ def three_phase_section(r):
               f"{'none in any strategy' if not any(v['overload'] for v in ls.values()) else 'raised in ' + ', '.join(k for k, v in ls.items() if v['overload'])}.",
               "", f"Three-phase study wall time: {r['wall_s']:.1f} s (Table III and the load step, fmpy, 2 processes)."]
     return "\n".join(lines) + "\n", ls
+
+
+def _at_rate(r, key, load, rate_hz, field):
+    """`field` of design `key` interpolated (linear in log switching rate) at `rate_hz`; None
+    outside the design's measured range."""
+    from .pwm import cells
+    pts = sorted((r["table4"][(key, rate, load)]["switching_rate"], r["table4"][(key, rate, load)][field])
+                 for _, k, rate in cells() if k == key)
+    xs, ys = np.log([p[0] for p in pts]), [p[1] for p in pts]
+    x = np.log(rate_hz)
+    if x < xs[0] - 1e-9 or x > xs[-1] + 1e-9:
+        return None
+    return float(np.interp(x, xs, ys))
+
+
+def pwm_section(r):
+    """Markdown: Table IV (ΔΣ against PWM) and what it says."""
+    from .pwm import DSM_FS, DSM_ROWS, PWM_FC, PWM_SAMPLES, RUN_SECONDS, SPECTRUM_LOAD, cells, label
+    t4 = r["table4"]
+    lines = ["## Table IV — ΔΣ against PWM at the same switching rate (beyond the paper)", "",
+             "The three-phase nonlinear drive of Table III (192 V, 50 Hz; both motors start in the steady state",
+             f"of 192 V; the reference motor on the ideal supply, on the same h), over [{SKIP}, {RUN_SECONDS}) s. ΔΣ legs",
+             "(`DeltaSigmaModulator.fmu`) at fs = " + ", ".join(f"{f / 1e3:g}" for f in DSM_FS) + " kHz, h = 1/fs (the FIR NTF re-designed",
+             "by the FMU for each fs); PWM legs (`PwmModulator.fmu`, symmetric triangle carrier, exact edges) at",
+             "f_c = " + ", ".join(f"{f / 1e3:g}" for f in PWM_FC) + f" kHz, h = 1/({PWM_SAMPLES}·f_c): the motor holds each h's exact",
+             "volt-second average (the edges' timing inside h is lost, below the motor's bandwidth). All runs through",
+             "the FMI 3.0 block ports in steps of 10 ms. Spectral peak: the largest line of the current error above",
+             "100 Hz against the reference current's 50 Hz line (Hann window); torque ripple: peak-to-peak of the",
+             "torque sampled every h.", ""]
+    for load in LOADS:
+        lines += [f"Λ = {load} N·m:", "",
+                  "| design | clock | switching rate (kHz) | SNR (dB) | SNR without 50 Hz (dB) | largest line above 100 Hz (dB) | torque ripple (N·m p-p) |",
+                  "|---|---:|---:|---:|---:|---:|---:|"]
+        for fam, key, rate in cells():
+            c = t4[(key, rate, load)]
+            clock = f"fs {rate / 1e3:g} kHz" if fam == "dsm" else f"f_c {rate / 1e3:g} kHz"
+            lines.append(f"| {label(key)}{' (overload)' if c['overload'] else ''} | {clock} | {c['switching_rate'] / 1e3:.1f} | "
+                         f"{c['snr_db']:.2f} | {c['snr_no_fundamental_db']:.2f} | {c['spectral_peak_db']:.1f} | "
+                         f"{c['torque_ripple_nm']:.4f} |")
+        lines.append("")
+    # the comparison at equal switching rate: PWM natural interpolated at each ΔΣ cell's rate
+    comp = []
+    for load in LOADS:
+        for key, _, _ in DSM_ROWS:
+            for fs in DSM_FS:
+                c = t4[(key, fs, load)]
+                p = {f: _at_rate(r, "pwm_natural", load, c["switching_rate"], f)
+                     for f in ("snr_db", "spectral_peak_db", "torque_ripple_nm")}
+                if p["snr_db"] is not None:
+                    comp.append((load, key, fs, c, p))
+    lines += ["### At equal switching rate", "",
+              "Each ΔΣ cell against PWM with natural sampling interpolated (linearly in log rate) to the ΔΣ cell's",
+              "switching rate (ΔΣ − PWM):", "",
+              "| Λ (N·m) | ΔΣ design | fs | switching rate (kHz) | SNR Δ (dB) | spectral peak Δ (dB) | torque ripple ΔΣ / PWM |",
+              "|---:|---|---:|---:|---:|---:|---:|"]
+    for load, key, fs, c, p in comp:
+        lines.append(f"| {load} | {label(key)} | {fs / 1e3:g} kHz | {c['switching_rate'] / 1e3:.1f} | {c['snr_db'] - p['snr_db']:+.2f} | "
+                     f"{c['spectral_peak_db'] - p['spectral_peak_db']:+.1f} | {c['torque_ripple_nm'] / p['torque_ripple_nm']:.2f} |")
+    if comp:
+        d_snr = [c["snr_db"] - p["snr_db"] for _, _, _, c, p in comp]
+        d_peak = [c["spectral_peak_db"] - p["spectral_peak_db"] for _, _, _, c, p in comp]
+        ripple = [c["torque_ripple_nm"] / p["torque_ripple_nm"] for _, _, _, c, p in comp]
+        fir = [t4[("motor_fir_0.2_bz", fs, load)]["snr_db"] - t4[("delsig", fs, load)]["snr_db"] for fs in DSM_FS for load in LOADS]
+        lines += ["", "What it says:", "",
+                  f"* **Current noise.** At equal switching rate ΔΣ − PWM (natural) is {min(d_snr):+.2f} … {max(d_snr):+.2f} dB of SNR "
+                  f"({sum(d > 0 for d in d_snr)} of {len(d_snr)} comparisons favour ΔΣ).",
+                  f"* **Spectral peaks.** The largest line of the current error is {min(d_peak):+.1f} … {max(d_peak):+.1f} dB "
+                  "ΔΣ − PWM: PWM concentrates its error at the carrier and its sidebands (the \"harmonic clusters\"), ΔΣ spreads it "
+                  "(`spectra.png`).",
+                  f"* **Torque ripple.** ΔΣ / PWM peak-to-peak {min(ripple):.2f} … {max(ripple):.2f}.",
+                  f"* **The motor-aware NTF.** The FIR NTF with band zero against the standard NTF at the same fs: "
+                  f"{min(fir):+.2f} … {max(fir):+.2f} dB of SNR, which moves the ΔΣ curve by that much against PWM "
+                  "(`pwm_vs_dsm.png`).", ""]
+    lines.append(f"Spectra (`spectra.png`) at Λ = {SPECTRUM_LOAD} N·m. Comparison wall time: {r['wall_s']:.1f} s (fmpy, FMI 3.0 block steps, 2 processes).")
+    return "\n".join(lines) + "\n"

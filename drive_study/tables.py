@@ -16,7 +16,7 @@ import numpy as np
 from fmpy.fmi1 import FMICallException
 from fmpy.fmi2 import fmi2True
 
-from .fmu import MODULATOR_FMU, MOTOR_FMU, BlockPort, Port, close, get_booleans, get_reals, open_fmu, release
+from .fmu import MODULATOR_FMU, MOTOR_FMU, BlockPort, Port, close, get_booleans, get_reals, get_string, open_fmu, release
 from .paper import AMPLITUDE, DESIGNS, FREQUENCY, K_START, LINEARIZED, N_STEPS, PAPER_TABLE1, PAPER_TABLE2, SLIPS, H, snr_db
 
 
@@ -34,8 +34,8 @@ def predict(modulator_path, design_params, eval_slip):
     fmu = mod.instantiate("table1", {**design_params, "eval_slip": eval_slip})
     try:
         names = ["predicted_snr_paper_db", "predicted_snr_db", "noise_gain", "ntf_peak_gain"]
-        values = fmu.getReal([mod.vr[n] for n in names])
-        ntf = json.loads(fmu.getString([mod.vr["ntf"]])[0].decode("utf-8"))
+        values = get_reals(fmu, mod, *names)
+        ntf = json.loads(get_string(fmu, mod, "ntf"))
     finally:
         close(fmu)
     out = dict(zip(names, values))

@@ -91,3 +91,10 @@ def test_a_table3_cell_with_blocks_is_the_one_tick_cell():
     # different roundings (k·h + h against k·h + 1000·h): the last bit may differ
     assert one["switching_rate"] == pytest.approx(blk["switching_rate"], rel=1e-14)
     assert one["overload"] == blk["overload"]
+
+
+def test_band_zero_cost_is_the_same_through_either_fmi_version():
+    """Table I with and without the band zero (the report's cost table) from the FMI 3.0
+    modulator, which the block-step study uses, equals the FMI 2.0 one's."""
+    from drive_study.fmu import fmu_file
+    assert tp.band_zero_cost(fmu_file("DeltaSigmaModulator", fmi3=True)) == tp.band_zero_cost(fmu_file("DeltaSigmaModulator"))
