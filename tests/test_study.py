@@ -251,3 +251,48 @@ def test_table2_cell_with_blocks_of_1000_ticks_is_the_one_tick_cell(table2, tabl
 def test_coupling_block_rows_are_the_one_tick_cell(table2, n):
     out = coupling.run_blocks("motor_fir_0.6", 0.6, n)
     assert out["snr_db"] == table2["snr"][3, 2]
+
+
+def _source_cell(design, slip, n_block, n=60_000, h=1e-5):
+    """SNR of a cell with the ThreePhaseSource FMU in the loop (Jacobi on the source, whose
+    outputs after a step are the next values, Gauss-Seidel modulator -> motor), one tick per
+    step through the FMI 2.0 FMUs (n_block None) or blocks of n_block ticks through FMI 3.0."""
+    from drive_study.fmu import BlockPort, Port, close, fmu_file, open_fmu
+    fmi3 = n_block is not None
+    files = [open_fmu(str(fmu_file(x, fmi3=fmi3))) for x in ("ThreePhaseSource", "DeltaSigmaModulator", "InductionMotor")]
+    params = ({"amplitude": 190.0, "frequency": 50.0, "phase": -math.pi / 2}, paper.design_params(design),
+              {"model": "linearized", "slip": slip})
+    s, m, mo = (f.instantiate(name, p, samples_per_step=n_block) for f, p, name in zip(files, params, ("s", "m", "mo")))
+    step = n_block or 1
+    if fmi3:
+        ports = [BlockPort(x, f, step, v) for x, f, v in ((s, files[0], "v_ref_block"), (m, files[1], "v_ref_block"),
+                 (m, files[1], "v_out_block"), (mo, files[2], "v_a_block"), (mo, files[2], "i_a_block"))]
+    i, u, lv = np.empty(n), np.empty(step), np.empty(step)
+    try:
+        for k0 in range(0, n, step):
+            t = k0 * h
+            if fmi3:
+                ports[0].get(u), ports[1].set(u)
+                m.doStep(t, step * h), ports[2].get(lv), ports[3].set(lv)
+                mo.doStep(t, step * h), s.doStep(t, step * h), ports[4].get(i[k0:k0 + step])
+            else:
+                Port(m, files[1], "v_ref").set(Port(s, files[0], "v_ref").get())
+                m.doStep(t, h)
+                Port(mo, files[2], "v_a").set(Port(m, files[1], "v_out").get())
+                mo.doStep(t, h), s.doStep(t, h)
+                i[k0] = Port(mo, files[2], "i_a_avg").get()
+    finally:
+        for x in (s, m, mo):
+            close(x)
+    return paper.snr_db(i, tables.simulate_ideal(fmu_file("InductionMotor"), slip, n), 20_000)
+
+
+@pytest.mark.parametrize("design, slip", [("motor_fir_0.6", 0.6), ("delsig", 0.2)])
+def test_blocks_with_the_source_in_the_loop(design, slip):
+    """The source's block samples (t + h + j·h/N) may differ from its one-tick outputs in the last
+    bit (measured: 31 % of the samples, at most 1.7e-11 V): FIR cells stay the same to 1e-9 dB
+    (measured: 0.0), the DELSIG cell within the DELSIG row's pinned spread (0.1 dB; measured
+    −0.006 dB over 1.2 s)."""
+    a, b = _source_cell(design, slip, None), _source_cell(design, slip, 1000)
+    tol = 1e-9 if design.startswith("motor_fir") else PINS[("II", design, slip)][1]
+    assert abs(a - b) <= tol, (a, b)
