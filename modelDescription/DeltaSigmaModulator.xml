@@ -32,8 +32,8 @@
   <LogCategories>
     <Category name="logStatusWarning" description="Warnings, overload"/>
     <Category name="logStatusError" description="Errors: bad parameters, infeasible designs, illegal calls"/>
-    <Category name="logInfo" description="NTF design details"/>
-    <Category name="logCalls" description="Every fmi2 function call"/>
+    <Category name="logInfo" description="NTF design and re-design details (on with loggingOn)"/>
+    <Category name="logCalls" description="Every fmi2 function call, one line each (off unless named in fmi2SetDebugLogging, or all categories are enabled with nCategories = 0)"/>
   </LogCategories>
 
   <DefaultExperiment startTime="0" stopTime="0.1" stepSize="1e-5"/>
@@ -49,41 +49,42 @@
   </VendorAnnotations>
 
   <ModelVariables>
-    <!-- 1 --><ScalarVariable name="fs" valueReference="0" causality="parameter" variability="fixed" description="Modulator clock; ticks at t_start + k/fs"><Real unit="Hz" start="100000"/></ScalarVariable>
-    <!-- 2 --><ScalarVariable name="v_full_scale" valueReference="1" causality="parameter" variability="fixed" description="Outer output levels are +-v_full_scale"><Real unit="V" start="320"/></ScalarVariable>
-    <!-- 3 --><ScalarVariable name="quantizer_levels" valueReference="2" causality="parameter" variability="fixed" description="Number L of equally spaced output levels (at least 2)"><Integer start="2"/></ScalarVariable>
+    <!-- 1 --><ScalarVariable name="fs" valueReference="0" causality="parameter" variability="fixed" description="Modulator clock; ticks at t_start + k/fs (domain: 0 &lt; fs &lt;= 1e10)"><Real unit="Hz" start="100000" max="1e10"/></ScalarVariable>
+    <!-- 2 --><ScalarVariable name="v_full_scale" valueReference="1" causality="parameter" variability="fixed" description="Outer output levels are +-v_full_scale (domain: &gt; 0)"><Real unit="V" start="320"/></ScalarVariable>
+    <!-- 3 --><ScalarVariable name="quantizer_levels" valueReference="2" causality="parameter" variability="fixed" description="Number L of equally spaced output levels (2..1048576)"><Integer start="2" min="2" max="1048576"/></ScalarVariable>
     <!-- 4 --><ScalarVariable name="ntf_design" valueReference="3" causality="parameter" variability="fixed" description="Which NTF: 1 = delsig (DELSIG synthesizeNTF), 2 = motor_fir (motor-aware FIR NTF), 3 = custom (ntf_custom)"><Integer start="1" min="1" max="3"/></ScalarVariable>
-    <!-- 5 --><ScalarVariable name="order" valueReference="4" causality="parameter" variability="fixed" description="DELSIG modulator order (1..8)"><Integer start="4"/></ScalarVariable>
-    <!-- 6 --><ScalarVariable name="osr" valueReference="5" causality="parameter" variability="fixed" description="DELSIG over-sampling ratio"><Real start="1000"/></ScalarVariable>
-    <!-- 7 --><ScalarVariable name="opt" valueReference="6" causality="parameter" variability="fixed" description="DELSIG zero optimization flag 0..3"><Integer start="3"/></ScalarVariable>
-    <!-- 8 --><ScalarVariable name="h_inf" valueReference="7" causality="parameter" variability="fixed" description="Maximum NTF gain (Lee criterion), both designs"><Real start="1.5"/></ScalarVariable>
-    <!-- 9 --><ScalarVariable name="fir_order" valueReference="8" causality="parameter" variability="fixed" description="Order of the motor-aware FIR NTF (1..64)"><Integer start="8"/></ScalarVariable>
-    <!-- 10 --><ScalarVariable name="design_slip" valueReference="9" causality="parameter" variability="tunable" description="Slip at which the motor admittance weights the FIR design; set between steps, the FIR NTF is re-designed before the next tick (error memory kept; a failed re-design returns fmi2Error and the old NTF stays)"><Real start="0.2"/></ScalarVariable>
-    <!-- 11 --><ScalarVariable name="motor_Rs" valueReference="10" causality="parameter" variability="fixed" description="Stator resistance of the motor (as the motor FMU's Rs), used by the design and the prediction"><Real unit="Ohm" start="17.7"/></ScalarVariable>
-    <!-- 12 --><ScalarVariable name="motor_Rr" valueReference="11" causality="parameter" variability="fixed" description="Rotor resistance of the motor (as Rr)"><Real unit="Ohm" start="13.8"/></ScalarVariable>
-    <!-- 13 --><ScalarVariable name="motor_Ls" valueReference="12" causality="parameter" variability="fixed" description="Total three-phase stator inductance of the motor (as Ls)"><Real unit="H" start="0.4592"/></ScalarVariable>
-    <!-- 14 --><ScalarVariable name="motor_Lr" valueReference="13" causality="parameter" variability="fixed" description="Total three-phase rotor inductance of the motor (as Lr)"><Real unit="H" start="0.457"/></ScalarVariable>
-    <!-- 15 --><ScalarVariable name="motor_Lm" valueReference="14" causality="parameter" variability="fixed" description="Magnetizing inductance of the motor (as Lm; Lm^2 must be below Ls*Lr)"><Real unit="H" start="0.4425"/></ScalarVariable>
-    <!-- 16 --><ScalarVariable name="ntf_custom" valueReference="15" causality="parameter" variability="fixed" description="For ntf_design=custom: JSON {&quot;b&quot;:[...],&quot;a&quot;:[...]} or {&quot;zeros&quot;:[[re,im],...],&quot;poles&quot;:[[re,im],...]}"><String start=""/></ScalarVariable>
-    <!-- 17 --><ScalarVariable name="dither" valueReference="16" causality="parameter" variability="fixed" description="RMS of Gaussian dither on the normalized quantizer input"><Real start="0"/></ScalarVariable>
+    <!-- 5 --><ScalarVariable name="order" valueReference="4" causality="parameter" variability="fixed" description="DELSIG modulator order (1..8)"><Integer start="4" min="1" max="8"/></ScalarVariable>
+    <!-- 6 --><ScalarVariable name="osr" valueReference="5" causality="parameter" variability="fixed" description="DELSIG over-sampling ratio (domain: &gt;= 1; below, the signal band would pass fs/2); an OSR too low for the order and opt is refused naming osr"><Real start="1000" min="1"/></ScalarVariable>
+    <!-- 7 --><ScalarVariable name="opt" valueReference="6" causality="parameter" variability="fixed" description="DELSIG zero optimization flag 0..3"><Integer start="3" min="0" max="3"/></ScalarVariable>
+    <!-- 8 --><ScalarVariable name="h_inf" valueReference="7" causality="parameter" variability="fixed" description="Maximum NTF gain (Lee criterion), both designs (domain: &gt; 1); every delivered NTF is checked against it (relative tolerance 1e-5): motor_fir designs meet it or are refused, a delsig design that DELSIG's algorithm itself returns above it is delivered with fmi2Warning naming h_inf and the peak, a custom NTF above it likewise"><Real start="1.5"/></ScalarVariable>
+    <!-- 9 --><ScalarVariable name="fir_order" valueReference="8" causality="parameter" variability="fixed" description="Order of the motor-aware FIR NTF (1..64)"><Integer start="8" min="1" max="64"/></ScalarVariable>
+    <!-- 10 --><ScalarVariable name="design_slip" valueReference="9" causality="parameter" variability="tunable" description="Slip at which the motor admittance weights the FIR design (domain: 0 &lt; design_slip &lt;= 1); set between steps, the FIR NTF is re-designed before the next tick (error memory kept; a failed re-design returns fmi2Error and the old NTF stays; with another ntf_design it has no effect and the set returns fmi2Warning)"><Real start="0.2" max="1"/></ScalarVariable>
+    <!-- 11 --><ScalarVariable name="motor_Rs" valueReference="10" causality="parameter" variability="fixed" description="Stator resistance of the motor (as the motor FMU's Rs), used by the design and the prediction (domain: &gt; 0)"><Real unit="Ohm" start="17.7"/></ScalarVariable>
+    <!-- 12 --><ScalarVariable name="motor_Rr" valueReference="11" causality="parameter" variability="fixed" description="Rotor resistance of the motor (as Rr) (domain: &gt; 0)"><Real unit="Ohm" start="13.8"/></ScalarVariable>
+    <!-- 13 --><ScalarVariable name="motor_Ls" valueReference="12" causality="parameter" variability="fixed" description="Total three-phase stator inductance of the motor (as Ls) (domain: &gt; 0)"><Real unit="H" start="0.4592"/></ScalarVariable>
+    <!-- 14 --><ScalarVariable name="motor_Lr" valueReference="13" causality="parameter" variability="fixed" description="Total three-phase rotor inductance of the motor (as Lr) (domain: &gt; 0)"><Real unit="H" start="0.457"/></ScalarVariable>
+    <!-- 15 --><ScalarVariable name="motor_Lm" valueReference="14" causality="parameter" variability="fixed" description="Magnetizing inductance of the motor (as Lm; domain: &gt; 0 and Lm^2 &lt; Ls*Lr)"><Real unit="H" start="0.4425"/></ScalarVariable>
+    <!-- 16 --><ScalarVariable name="ntf_custom" valueReference="15" causality="parameter" variability="fixed" description="For ntf_design=custom: JSON {&quot;b&quot;:[...],&quot;a&quot;:[...]} or {&quot;zeros&quot;:[[re,im],...],&quot;poles&quot;:[[re,im],...]}, exactly one of the two forms, no other keys, numbers only; poles inside the unit circle"><String start=""/></ScalarVariable>
+    <!-- 17 --><ScalarVariable name="dither" valueReference="16" causality="parameter" variability="fixed" description="RMS of Gaussian dither on the normalized quantizer input (domain: &gt;= 0)"><Real start="0" min="0"/></ScalarVariable>
     <!-- 18 --><ScalarVariable name="seed" valueReference="17" causality="parameter" variability="fixed" description="Dither seed"><Integer start="1"/></ScalarVariable>
-    <!-- 19 --><ScalarVariable name="eval_slip" valueReference="18" causality="parameter" variability="fixed" description="Slip of the SNR prediction"><Real start="0.2"/></ScalarVariable>
-    <!-- 20 --><ScalarVariable name="eval_amplitude" valueReference="19" causality="parameter" variability="fixed" description="Sine amplitude of the SNR prediction"><Real unit="V" start="190"/></ScalarVariable>
-    <!-- 21 --><ScalarVariable name="eval_frequency" valueReference="20" causality="parameter" variability="fixed" description="Sine frequency of the SNR prediction"><Real unit="Hz" start="50"/></ScalarVariable>
+    <!-- 19 --><ScalarVariable name="eval_slip" valueReference="18" causality="parameter" variability="fixed" description="Slip of the SNR prediction (domain: 0 &lt; eval_slip &lt;= 1)"><Real start="0.2" max="1"/></ScalarVariable>
+    <!-- 20 --><ScalarVariable name="eval_amplitude" valueReference="19" causality="parameter" variability="fixed" description="Sine amplitude of the SNR prediction (domain: &gt; 0)"><Real unit="V" start="190"/></ScalarVariable>
+    <!-- 21 --><ScalarVariable name="eval_frequency" valueReference="20" causality="parameter" variability="fixed" description="Sine frequency of the SNR prediction and of the band zero (domain: 0 &lt;= eval_frequency &lt; fs/2); 1/eval_frequency is the window of switching_rate_recent"><Real unit="Hz" start="50" min="0"/></ScalarVariable>
     <!-- 22 --><ScalarVariable name="ntf" valueReference="21" causality="calculatedParameter" variability="fixed" description="Designed NTF as JSON: b, a in powers of 1/z (b[0]=a[0]=1), zeros, poles"><String/></ScalarVariable>
     <!-- 23 --><ScalarVariable name="ntf_peak_gain" valueReference="22" causality="calculatedParameter" variability="fixed" description="max over frequency of abs(NTF)"><Real/></ScalarVariable>
     <!-- 24 --><ScalarVariable name="noise_gain" valueReference="23" causality="calculatedParameter" variability="fixed" description="(1/pi) integral over [0, pi] of abs(NTF)^2 abs(Yhat)^2 at eval_slip (Yhat in A/V, so A2/V2)"><Real unit="A2/V2"/></ScalarVariable>
     <!-- 25 --><ScalarVariable name="predicted_snr_db" valueReference="24" causality="calculatedParameter" variability="fixed" description="Linear-model current SNR at the evaluation point (physically consistent convention)"><Real unit="dB"/></ScalarVariable>
     <!-- 26 --><ScalarVariable name="predicted_snr_paper_db" valueReference="25" causality="calculatedParameter" variability="fixed" description="predicted_snr_db + 10 log10(2): the convention of the paper's Table I"><Real unit="dB"/></ScalarVariable>
     <!-- 27 --><ScalarVariable name="v_ref" valueReference="26" causality="input" variability="continuous" description="Reference voltage of the leg, held over the step"><Real unit="V" start="0"/></ScalarVariable>
-    <!-- 28 --><ScalarVariable name="v_out" valueReference="27" causality="output" variability="discrete" description="Output level of the last tick in the step"><Real unit="V"/></ScalarVariable>
+    <!-- 28 --><ScalarVariable name="v_out" valueReference="27" causality="output" variability="discrete" description="Output level of the last tick in the step; after initialization, before any tick, the level the quantizer gives the initial v_ref (for L = 2: +v_full_scale if v_ref &gt;= 0, else -v_full_scale)"><Real unit="V"/></ScalarVariable>
     <!-- 29 --><ScalarVariable name="v_out_avg" valueReference="28" causality="output" variability="discrete" description="Exact time average of the leg voltage over the last step (each level holds from its tick to the next)"><Real unit="V"/></ScalarVariable>
     <!-- 30 --><ScalarVariable name="y_peak" valueReference="29" causality="output" variability="discrete" description="Largest abs(quantizer input) so far, normalized"><Real/></ScalarVariable>
-    <!-- 31 --><ScalarVariable name="overload" valueReference="30" causality="output" variability="discrete" description="Quantizer input has left the stability bound (sticky; the step where it first happens returns fmi2Warning)"><Boolean/></ScalarVariable>
+    <!-- 31 --><ScalarVariable name="overload" valueReference="30" causality="output" variability="discrete" description="Quantizer input has left the stability bound (sticky; the step where it first happens returns fmi2Warning): poll it in masters that drop warnings (fmpy's doStep)"><Boolean/></ScalarVariable>
     <!-- 32 --><ScalarVariable name="stability_margin" valueReference="31" causality="output" variability="discrete" description="(bound - y_peak)/bound: 1 at rest, 0 or below once overloaded"><Real/></ScalarVariable>
     <!-- 33 --><ScalarVariable name="switch_count" valueReference="32" causality="output" variability="discrete" description="Level changes between consecutive ticks since the start"><Integer/></ScalarVariable>
     <!-- 34 --><ScalarVariable name="switching_rate" valueReference="33" causality="output" variability="discrete" description="switch_count per second of simulated time"><Real unit="Hz"/></ScalarVariable>
-    <!-- 35 --><ScalarVariable name="fir_band_zero" valueReference="34" causality="parameter" variability="fixed" description="motor_fir only: constrain the NTF to a zero pair at the signal frequency, NTF(exp(j 2 pi eval_frequency/fs)) = 0 (still minimum noise, certified)"><Boolean start="false"/></ScalarVariable>
+    <!-- 35 --><ScalarVariable name="fir_band_zero" valueReference="34" causality="parameter" variability="fixed" description="motor_fir only (with another ntf_design it has no effect): constrain the NTF to a zero pair at the signal frequency, NTF(exp(j 2 pi eval_frequency/fs)) = 0 (still minimum noise, certified)"><Boolean start="false"/></ScalarVariable>
+    <!-- 36 --><ScalarVariable name="switching_rate_recent" valueReference="35" causality="output" variability="discrete" description="Level changes per second over the last fundamental period, the last round(fs/eval_frequency) ticks (all ticks so far while fewer have run, or if eval_frequency = 0)"><Real unit="Hz"/></ScalarVariable>
   </ModelVariables>
 
   <ModelStructure>
@@ -95,6 +96,7 @@
       <Unknown index="32" dependencies=""/>
       <Unknown index="33" dependencies=""/>
       <Unknown index="34" dependencies=""/>
+      <Unknown index="36" dependencies=""/>
     </Outputs>
     <InitialUnknowns>
       <Unknown index="22"/>
@@ -109,6 +111,7 @@
       <Unknown index="32"/>
       <Unknown index="33"/>
       <Unknown index="34"/>
+      <Unknown index="36"/>
     </InitialUnknowns>
   </ModelStructure>
 </fmiModelDescription>

@@ -13,6 +13,10 @@ use std::time::{Duration, Instant};
 /// How long refusing a design may take.
 const BOUND: Duration = Duration::from_secs(5);
 
+/// Held by the tests that time designs, so that they do not share the cores (and the time
+/// bound) with each other.
+static TIMED: std::sync::Mutex<()> = std::sync::Mutex::new(());
+
 #[derive(Clone)]
 enum P {
     I(u32, i32),
@@ -109,7 +113,12 @@ fn malformed_ntf_custom_is_refused_with_the_reason() {
         ),
         ("deep nesting", deep, "not valid JSON"),
         ("not an object", "[1,2,3]".into(), "must be a JSON object"),
-        ("neither form", "{\"num\":[1]}".into(), "needs either"),
+        ("neither form", "{}".into(), "needs either"),
+        (
+            "an unknown key only",
+            "{\"num\":[1]}".into(),
+            "unknown key \"num\"",
+        ),
         (
             "b without a",
             "{\"b\":[1,-1]}".into(),
@@ -164,6 +173,21 @@ fn malformed_ntf_custom_is_refused_with_the_reason() {
             "malformed pair",
             "{\"zeros\":[[1]],\"poles\":[[0.5,0]]}".into(),
             "must be an array of [re, im] pairs",
+        ),
+        (
+            "unknown key",
+            "{\"b\":[1],\"a\":[1],\"c\":1}".into(),
+            "unknown key \"c\"",
+        ),
+        (
+            "both forms",
+            "{\"b\":[1,-1],\"a\":[1],\"zeros\":[[0.5,0]],\"poles\":[[0,0]]}".into(),
+            "different NTFs",
+        ),
+        (
+            "a boolean in b",
+            "{\"b\":[1,true],\"a\":[1]}".into(),
+            "\"b\" must contain only numbers",
         ),
         (
             "order beyond the maximum",
@@ -268,7 +292,16 @@ fn designs_that_cannot_be_solved_fail_clearly_and_in_time() {
         (
             "delsig osr = 1e-3",
             vec![P::R(vr::OSR, 1e-3)],
-            Refused("h_inf"),
+            Refused("osr"),
+        ),
+        // The cases: osr = 0.5 delivered a peak gain of 1.79 for h_inf 1.5; osr = 1
+        // was refused naming h_inf.
+        ("delsig osr = 0.5", vec![P::R(vr::OSR, 0.5)], Refused("osr")),
+        ("delsig osr = 1", vec![P::R(vr::OSR, 1.0)], Refused("osr")),
+        (
+            "delsig osr = 1.1 order 8",
+            vec![P::R(vr::OSR, 1.1), P::I(vr::ORDER, 8)],
+            Refused("osr"),
         ),
         (
             "delsig fs = 1e10 (the largest)",
@@ -333,6 +366,7 @@ enum Outcome {
 
 /// Each design gives its expected outcome, within the bound.
 fn check_hard_designs(lib: &Library, hard: Vec<(&str, Vec<P>, Outcome)>) {
+    let _serial = TIMED.lock().unwrap_or_else(|e| e.into_inner());
     let kind = Kind::Modulator;
     for (what, params, expected) in hard {
         let (s, dt, inst, log) = exit_init(lib, kind.guid(), &params);
@@ -493,4 +527,135 @@ fn orders_and_enumerations_beyond_their_range_are_refused() {
     for (name, params) in cases {
         assert_refused(kind, &lib, name, name, &params);
     }
+}
+
+/// A small deterministic generator (xorshift64*), so that a failing vector can be replayed.
+struct Rng(u64);
+
+impl Rng {
+    fn next(&mut self) -> u64 {
+        self.0 ^= self.0 >> 12;
+        self.0 ^= self.0 << 25;
+        self.0 ^= self.0 >> 27;
+        self.0.wrapping_mul(0x2545_f491_4f6c_dd1d)
+    }
+    fn pick<T: Copy>(&mut self, v: &[T]) -> T {
+        v[(self.next() % v.len() as u64) as usize]
+    }
+    fn uniform(&mut self, lo: f64, hi: f64) -> f64 {
+        lo + (hi - lo) * (self.next() >> 11) as f64 / (1u64 << 53) as f64
+    }
+    /// Inside the domain [lo, hi] (log-uniform) nine times in ten, else just outside it.
+    fn around(&mut self, lo: f64, hi: f64, outside: &[f64]) -> f64 {
+        if self.next() % 10 == 0 {
+            self.pick(outside)
+        } else {
+            self.uniform(lo.ln(), hi.ln()).exp()
+        }
+    }
+}
+
+/// The poles of the `ntf` JSON, as magnitudes.
+fn pole_magnitudes(ntf: &str) -> Vec<f64> {
+    let poles = &ntf[ntf.find("\"poles\":").expect("poles") + 8..];
+    let nums: Vec<f64> = poles
+        .split(|c: char| !(c.is_ascii_digit() || "+-.eE".contains(c)))
+        .filter(|t| !t.is_empty())
+        .map(|t| t.parse().expect("number"))
+        .collect();
+    nums.chunks(2).map(|p| p[0].hypot(p[1])).collect()
+}
+
+/// The property: over random parameter vectors (each parameter inside or just outside its
+/// stated domain), every accepted design meets h_inf (relative tolerance 1e-5) and is
+/// stable, unless DELSIG's own algorithm returned it above h_inf (then fmi2Warning naming
+/// h_inf and the peak); every refused one names a parameter.
+#[test]
+fn random_parameter_vectors_give_designs_within_h_inf_or_name_a_parameter() {
+    let _serial = TIMED.lock().unwrap_or_else(|e| e.into_inner());
+    let kind = Kind::Modulator;
+    let lib = kind.load();
+    let names: Vec<&str> = kind.variables().iter().map(|v| v.name).collect();
+    let mut rng = Rng(0x9e37_79b9_7f4a_7c15);
+    let (mut ok, mut warned) = (0, 0);
+    let mut refused = std::collections::BTreeMap::new();
+    const N: usize = 400;
+    for case in 0..N {
+        let design = rng.pick(&[ntfdesign::DELSIG, ntfdesign::MOTOR_FIR]);
+        let order = if rng.next() % 5 == 0 {
+            rng.pick(&[0, 9, -1])
+        } else {
+            1 + (rng.next() % 8) as i32
+        };
+        let params = vec![
+            P::I(vr::NTF_DESIGN, design),
+            P::I(vr::ORDER, order),
+            P::R(vr::OSR, rng.around(1.0, 1e4, &[0.5, 0.999, 0.0, -1.0])),
+            P::I(vr::OPT, rng.pick(&[0, 1, 2, 3, 3, 3, -1, 4])),
+            P::R(
+                vr::H_INF,
+                rng.around(1.0001, 8.0, &[1.0, 0.99, 1.0 + 1e-9, 1.000001]),
+            ),
+            P::I(vr::FIR_ORDER, rng.pick(&[1, 2, 4, 8, 8, 12, 16, 0, 65])),
+            P::R(vr::DESIGN_SLIP, rng.around(1e-3, 1.0, &[0.0, 1.01, -0.1])),
+            P::I(vr::QUANTIZER_LEVELS, rng.pick(&[2, 2, 3, 5, 17, 1, 0])),
+            P::R(vr::FS, rng.around(1e3, 1e10, &[0.0, -1.0, 1.01e10])),
+            P::R(vr::EVAL_FREQUENCY, rng.around(1.0, 400.0, &[-1.0])),
+        ];
+        let (s, dt, inst, log) = exit_init(&lib, kind.guid(), &params);
+        assert!(dt < BOUND, "case {case}: took {dt:?}");
+        let l = log.lock().unwrap().clone();
+        match s {
+            OK | WARNING => {
+                let (h_inf, peak) = (inst.real(vr::H_INF), inst.real(vr::NTF_PEAK_GAIN));
+                let ntf = inst.get_string(&[vr::NTF]).unwrap()[0].clone();
+                assert!(
+                    pole_magnitudes(&ntf).iter().all(|r| *r < 1.0),
+                    "case {case}: unstable accepted design {ntf}"
+                );
+                if s == WARNING {
+                    let w = l
+                        .iter()
+                        .find(|e| e.status == WARNING)
+                        .expect("a warning logged");
+                    assert!(
+                        design == ntfdesign::DELSIG
+                            && w.message.starts_with("h_inf: DELSIG's synthesizeNTF")
+                            && w.message.contains(&format!("{peak:.6}"))
+                            && peak > h_inf,
+                        "case {case}: {:?}",
+                        w.message
+                    );
+                    warned += 1;
+                } else {
+                    assert!(
+                        peak <= h_inf * (1.0 + 1e-5),
+                        "case {case}: accepted design with peak {peak} > h_inf {h_inf}"
+                    );
+                    ok += 1;
+                }
+            }
+            _ => {
+                let e = l
+                    .iter()
+                    .find(|e| {
+                        e.status == ERROR && e.message.starts_with("fmi2ExitInitializationMode: ")
+                    })
+                    .unwrap_or_else(|| panic!("case {case}: {l:?}"));
+                let rest = &e.message["fmi2ExitInitializationMode: ".len()..];
+                let param = rest.split(':').next().unwrap();
+                assert!(
+                    names.contains(&param),
+                    "case {case}: names no parameter: {:?}",
+                    e.message
+                );
+                *refused.entry(param.to_string()).or_insert(0) += 1;
+            }
+        }
+    }
+    println!("{N} vectors: {ok} designs within h_inf, {warned} DELSIG designs above h_inf delivered with a warning, refused {refused:?}");
+    assert!(
+        ok > N / 10 && refused.len() >= 5,
+        "the vectors must exercise both outcomes"
+    );
 }

@@ -80,7 +80,16 @@ fn round_trips_across_instances_are_bit_identical() {
                 let b = &*b.unwrap();
                 configure(kind, b, variant + 1);
                 drive(kind, b, s);
-                assert_eq!(b.set_state(&saved), OK, "{v:?} {kind:?}: into {s:?}");
+                // An in-memory state is the instance's own (a per-instance registry of live
+                // states): another instance refuses the handle and takes its bytes.
+                assert_eq!(
+                    b.set_state(&saved),
+                    ERROR,
+                    "{v:?} {kind:?}: a's handle into b"
+                );
+                let moved = b.deserialize(&bytes).unwrap();
+                assert_eq!(b.set_state(&moved), OK, "{v:?} {kind:?}: into {s:?}");
+                assert_eq!(b.free_state(moved), OK);
                 assert_eq!(
                     run(kind, b, 200, 300),
                     continued,
@@ -202,7 +211,7 @@ fn truncated_corrupted_and_foreign_buffers_are_refused() {
             &log,
             ERROR,
             &format!(
-                "{}: FMU state belongs to another FMU",
+                "{}: FMUstate is NULL or not a live state of this instance",
                 v.name("fmi2SetFMUstate")
             )
         ));
@@ -359,8 +368,11 @@ fn a_state_saved_in_initialization_mode_after_a_parameter_change_restores_that_c
             assert!(a.get_real(&kind.real_outputs()).is_ok(), "calculates");
             assert_eq!(a.set_integer(&[vr], &[value]), OK);
             let saved = a.get_state().unwrap();
+            let bytes = a.serialize(&saved).unwrap();
             let (b, _) = lib.instantiate("b", kind.guid(), false);
             let b = &*b.unwrap();
+            assert_eq!(a.free_state(saved), OK);
+            let saved = b.deserialize(&bytes).unwrap();
             assert_eq!(b.set_state(&saved), OK);
             let expected = if what == "valid" { OK } else { ERROR };
             assert_eq!(
@@ -380,7 +392,7 @@ fn a_state_saved_in_initialization_mode_after_a_parameter_change_restores_that_c
                     a.get_string(&string_vars(kind))
                 );
             }
-            assert_eq!(a.free_state(saved), OK);
+            assert_eq!(b.free_state(saved), OK);
         }
     }
 }

@@ -202,6 +202,21 @@ fn check(md: &ModelDescription) -> Result<(), String> {
             // the layer applies tunable parameters between steps on fmi2SetReal
             return Err(format!("{}: only Real parameters can be tunable", v.name));
         }
+        fn num(x: &Option<String>) -> Option<Result<f64, &str>> {
+            x.as_deref().map(|x| x.parse::<f64>().map_err(|_| x))
+        }
+        match (num(&v.min), num(&v.max), num(&v.start)) {
+            (Some(Err(x)), _, _) | (_, Some(Err(x)), _) => {
+                return Err(format!("{}: min/max {x} is not a number", v.name))
+            }
+            (lo, hi, Some(Ok(start)))
+                if lo.is_some_and(|lo| lo.is_ok_and(|lo| start < lo))
+                    || hi.is_some_and(|hi| hi.is_ok_and(|hi| start > hi)) =>
+            {
+                return Err(format!("{}: start {start} outside min/max", v.name))
+            }
+            _ => {}
+        }
         let needs_start = matches!(v.causality.as_str(), "parameter" | "input");
         if needs_start != v.start.is_some() {
             return Err(format!(
@@ -309,6 +324,8 @@ pub fn time_value_reference(md: &ModelDescription) -> u32 {
             causality: fmi_export::Causality::Local,
             variability: fmi_export::Variability::Continuous,
             start: None,
+            min: None,
+            max: None,
         })
         .collect();
     fmi_export::core::independent_value_reference(&vrs)
@@ -332,6 +349,14 @@ fn const_name(name: &str) -> String {
 }
 
 /// Rust source with the model's identity and variable table, for `include!` by the FMU crate.
+/// A `min`/`max` attribute as the Rust of an `Option<f64>`.
+fn bound(x: &Option<String>) -> String {
+    match x {
+        None => "None".into(),
+        Some(x) => format!("Some({:?})", x.parse::<f64>().expect("numeric min/max")),
+    }
+}
+
 pub fn generate_rust(md: &ModelDescription, xml: &str) -> String {
     let mut s = String::new();
     writeln!(
@@ -396,8 +421,8 @@ pub fn generate_rust(md: &ModelDescription, xml: &str) -> String {
         };
         writeln!(
             s,
-            "    fmi_export::Variable {{ name: {:?}, vr: {}, ty: fmi_export::VarType::{ty}, causality: fmi_export::Causality::{causality}, variability: fmi_export::Variability::{variability}, start: {start} }},",
-            v.name, v.value_reference
+            "    fmi_export::Variable {{ name: {:?}, vr: {}, ty: fmi_export::VarType::{ty}, causality: fmi_export::Causality::{causality}, variability: fmi_export::Variability::{variability}, start: {start}, min: {min}, max: {max} }},",
+            v.name, v.value_reference, min = bound(&v.min), max = bound(&v.max)
         )
         .unwrap();
     }

@@ -121,6 +121,7 @@ pub unsafe fn free_instance<M: CoSimModel>(version: Version, c: *mut c_void) {
         }
         handle.inst.log_call(|| function.into());
         handle.magic = 0;
+        free_states(&mut handle.inst);
         // SAFETY: created by Box::into_raw in into_handle, freed once (magic cleared above).
         drop(unsafe { Box::from_raw(c as *mut Handle<M>) });
     }));
@@ -166,37 +167,84 @@ pub unsafe fn c_str<'a>(p: *const c_char) -> Option<&'a str> {
     unsafe { CStr::from_ptr(p) }.to_str().ok()
 }
 
-/// The strings of a C array of `n` strings, or the message of the first bad one.
+/// The strings of a C array of `n` strings; `Err(None)` if the array is NULL, else
+/// `Err(Some((index, "NULL" or "not UTF-8")))` for the first bad string.
 ///
 /// # Safety
 /// As [`slice`] and [`c_str`].
-pub unsafe fn c_strs<'a>(p: *const *const c_char, n: usize) -> Result<Vec<&'a str>, &'static str> {
+pub unsafe fn c_strs<'a>(
+    p: *const *const c_char,
+    n: usize,
+) -> Result<Vec<&'a str>, Option<(usize, &'static str)>> {
     // SAFETY: as documented.
-    let ptrs = unsafe { slice(p, n) }.ok_or("NULL array")?;
-    // SAFETY: as documented.
+    let ptrs = unsafe { slice(p, n) }.ok_or(None)?;
     ptrs.iter()
-        .map(|p| unsafe { c_str(*p) }.ok_or("NULL or not UTF-8"))
+        .enumerate()
+        .map(|(i, p)| {
+            let why = if p.is_null() { "NULL" } else { "not UTF-8" };
+            // SAFETY: as documented.
+            unsafe { c_str(*p) }.ok_or(Some((i, why)))
+        })
         .collect()
 }
 
-/// # Safety
-/// `s` NULL or an FMU state handle made by this library.
-unsafe fn saved_state<'a>(version: Version, s: *mut c_void) -> Option<&'a mut SavedState> {
-    if s.is_null() {
+/// "values[i] (name, value reference vr) is NULL": which string of a set of strings is bad.
+pub fn bad_string<M: CoSimModel>(
+    inst: &Instance<M>,
+    vrs: &[u32],
+    (i, why): (usize, &str),
+) -> String {
+    let vr = vrs.get(i).copied();
+    let name = vr
+        .and_then(|vr| inst.variables().find(|v| v.vr == vr))
+        .map_or("an unknown variable", |v| v.name);
+    match vr {
+        Some(vr) => format!("values[{i}] (for {name}, value reference {vr}) is {why}"),
+        None => format!("values[{i}] is {why}"),
+    }
+}
+
+/// "valueReferences is NULL" / "values is NULL": which array of a get or set is missing.
+pub fn null_array(vr_missing: bool) -> &'static str {
+    if vr_missing {
+        "valueReferences is NULL"
+    } else {
+        "values is NULL"
+    }
+}
+
+/// The state behind `s` if it is a live state of `inst` (made by its `fmi*GetFMUState` or
+/// `fmi*DeserializeFMUState` and not freed); anything else, a made-up, freed or foreign
+/// pointer, is refused without being read.
+fn saved_state<'a, M: CoSimModel>(
+    inst: &Instance<M>,
+    s: *mut c_void,
+) -> Option<&'a mut SavedState> {
+    if s.is_null() || !inst.live_states.contains(&(s as usize)) {
         return None;
     }
-    // SAFETY: FMU state pointers are Box<SavedState> made by `store` below.
+    // SAFETY: `s` is in the instance's registry: a Box<SavedState> made by `store` below and
+    // not freed since (free_fmu_state removes it from the registry before freeing it).
     let st = unsafe { &mut *(s as *mut SavedState) };
-    (st.magic == state_magic(version)).then_some(st)
+    (st.magic == state_magic(inst.version())).then_some(st)
+}
+
+/// Frees the states an instance still holds (with the instance).
+pub(crate) fn free_states<M: CoSimModel>(inst: &mut Instance<M>) {
+    for s in inst.live_states.drain() {
+        // SAFETY: registry entries are Box<SavedState> made by `store` and not yet freed.
+        drop(unsafe { Box::from_raw(s as *mut SavedState) });
+    }
 }
 
 /// Puts `bytes` into `*s`: a new handle if `*s` is NULL, else the existing one (which must be
-/// a state of this FMU and version).
+/// a live state of this instance: a state of another instance, or of another FMU, is not
+/// overwritten).
 ///
 /// # Safety
-/// `s` is a valid pointer; `*s` NULL or a state handle of this library.
+/// `s` is a valid pointer.
 unsafe fn store<M: CoSimModel>(
-    inst: &Instance<M>,
+    inst: &mut Instance<M>,
     op: Op,
     s: *mut *mut c_void,
     bytes: Vec<u8>,
@@ -205,16 +253,18 @@ unsafe fn store<M: CoSimModel>(
     // SAFETY: as documented.
     unsafe {
         if (*s).is_null() {
-            *s = Box::into_raw(Box::new(SavedState {
+            let new = Box::into_raw(Box::new(SavedState {
                 magic: state_magic(version),
                 bytes,
             })) as *mut c_void;
+            inst.live_states.insert(new as usize);
+            *s = new;
         } else {
-            match saved_state(version, *s) {
+            match saved_state(inst, *s) {
                 Some(st) => st.bytes = bytes,
                 None => {
                     return inst.error(&format!(
-                        "{}: *FMUstate is not a state of this FMU",
+                        "{}: *FMUstate is not NULL and not a live state of this instance (a state of another instance or FMU, or a freed one, is not overwritten); pass NULL for a new state",
                         inst.fname(op)
                     ))
                 }
@@ -244,9 +294,10 @@ pub unsafe fn get_fmu_state<M: CoSimModel>(inst: &mut Instance<M>, s: *mut *mut 
 /// FMI calling convention.
 pub unsafe fn set_fmu_state<M: CoSimModel>(inst: &mut Instance<M>, s: *mut c_void) -> Status {
     let f = inst.fname(Op::SetFmuState);
-    // SAFETY: FMI calling convention.
-    match unsafe { saved_state(inst.version(), s) } {
-        None => inst.error(&format!("{f}: FMUstate is NULL or not a state of this FMU")),
+    match saved_state(inst, s) {
+        None => inst.error(&format!(
+            "{f}: FMUstate is NULL or not a live state of this instance (move a state between instances by serializing it)"
+        )),
         Some(st) => match inst.load_state(&st.bytes) {
             Ok(()) => Status::Ok,
             Err(msg) => inst.error(&format!("{f}: {msg}")),
@@ -264,14 +315,16 @@ pub unsafe fn free_fmu_state<M: CoSimModel>(inst: &mut Instance<M>, s: *mut *mut
         if s.is_null() || (*s).is_null() {
             return Status::Ok;
         }
-        match saved_state(inst.version(), *s) {
+        match saved_state(inst, *s) {
             None => inst.error(&format!(
-                "{}: not a state of this FMU",
+                "{}: not a live state of this instance (freed already, or made by another instance or FMU)",
                 inst.fname(Op::FreeFmuState)
             )),
             Some(st) => {
                 st.magic = 0;
-                // SAFETY: made by Box::into_raw in `store`, freed once (magic cleared).
+                inst.live_states.remove(&(*s as usize));
+                // SAFETY: made by Box::into_raw in `store`, freed once (removed from the
+                // registry above).
                 drop(Box::from_raw(*s as *mut SavedState));
                 *s = std::ptr::null_mut();
                 Status::Ok
@@ -291,7 +344,7 @@ pub unsafe fn serialized_fmu_state_size<M: CoSimModel>(
 ) -> Status {
     // SAFETY: FMI calling convention.
     unsafe {
-        match (saved_state(inst.version(), s), size.is_null()) {
+        match (saved_state(inst, s), size.is_null()) {
             (Some(st), false) => {
                 *size = st.bytes.len();
                 Status::Ok
@@ -315,8 +368,7 @@ pub unsafe fn serialize_fmu_state<M: CoSimModel>(
     size: usize,
 ) -> Status {
     let f = inst.fname(Op::SerializeFmuState);
-    // SAFETY: FMI calling convention.
-    let Some(st) = (unsafe { saved_state(inst.version(), s) }) else {
+    let Some(st) = saved_state(inst, s) else {
         return inst.error(&format!("{f}: invalid FMUstate"));
     };
     if size < st.bytes.len() {

@@ -159,8 +159,10 @@ pub unsafe fn set_debug_logging<M: CoSimModel>(
     unsafe {
         with::<M>(c, "fmi2SetDebugLogging", |inst| match c_strs(cats, n) {
             Ok(names) => inst.set_debug_logging(on != 0, &names),
-            Err("NULL array") => inst.error("fmi2SetDebugLogging: categories is NULL"),
-            Err(_) => inst.error("fmi2SetDebugLogging: a category is NULL or not UTF-8"),
+            Err(None) => inst.error("fmi2SetDebugLogging: categories is NULL"),
+            Err(Some((i, why))) => {
+                inst.error(&format!("fmi2SetDebugLogging: categories[{i}] is {why}"))
+            }
         })
     }
 }
@@ -224,7 +226,10 @@ macro_rules! arrays {
     ($inst:ident, $ty:expr, $vr:expr, $v:expr) => {
         match ($vr, $v) {
             (Some(vr), Some(v)) => (vr, v),
-            _ => return $inst.error(&format!("{}: NULL array", $inst.fname(Op::Get($ty)))),
+            (vr, _) => {
+                let which = abi::null_array(vr.is_none());
+                return $inst.error(&format!("{}: {which}", $inst.fname(Op::Get($ty))));
+            }
         }
     };
 }
@@ -313,7 +318,10 @@ macro_rules! set_arrays {
     ($inst:ident, $ty:expr, $vr:expr, $v:expr) => {
         match ($vr, $v) {
             (Some(vr), Some(v)) => (vr, v),
-            _ => return $inst.error(&format!("{}: NULL array", $inst.fname(Op::Set($ty)))),
+            (vr, _) => {
+                let which = abi::null_array(vr.is_none());
+                return $inst.error(&format!("{}: {which}", $inst.fname(Op::Set($ty))));
+            }
         }
     };
 }
@@ -383,11 +391,18 @@ pub unsafe fn set_string<M: CoSimModel>(
         with::<M>(c, "fmi2SetString", |inst| {
             let vr = match slice(vr, n) {
                 Some(vr) if n == 0 || !v.is_null() => vr,
-                _ => return inst.error("fmi2SetString: NULL array"),
+                vr => {
+                    let which = abi::null_array(vr.is_none());
+                    return inst.error(&format!("fmi2SetString: {which}"));
+                }
             };
             match c_strs(v, n) {
                 Ok(values) => inst.set_string(vr, &values),
-                Err(_) => inst.error("fmi2SetString: a value is NULL or not UTF-8"),
+                Err(bad) => {
+                    let which =
+                        bad.map_or("values is NULL".into(), |b| abi::bad_string(inst, vr, b));
+                    inst.error(&format!("fmi2SetString: {which}"))
+                }
             }
         })
     }

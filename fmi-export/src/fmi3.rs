@@ -183,8 +183,10 @@ pub unsafe fn set_debug_logging<M: CoSimModel>(
     unsafe {
         with::<M>(c, "fmi3SetDebugLogging", |inst| match c_strs(cats, n) {
             Ok(names) => inst.set_debug_logging(on != 0, &names),
-            Err("NULL array") => inst.error("fmi3SetDebugLogging: categories is NULL"),
-            Err(_) => inst.error("fmi3SetDebugLogging: a category is NULL or not UTF-8"),
+            Err(None) => inst.error("fmi3SetDebugLogging: categories is NULL"),
+            Err(Some((i, why))) => {
+                inst.error(&format!("fmi3SetDebugLogging: categories[{i}] is {why}"))
+            }
         })
     }
 }
@@ -258,7 +260,11 @@ fn arrays<'a, T, U, M: CoSimModel>(
     }
     match (vr, v) {
         (Some(vr), Some(v)) => Ok((vr, v)),
-        _ => Err(inst.error(&format!("{}: NULL array", inst.fname(op)))),
+        (vr, _) => Err(inst.error(&format!(
+            "{}: {}",
+            inst.fname(op),
+            abi::null_array(vr.is_none())
+        ))),
     }
 }
 
@@ -443,7 +449,11 @@ pub unsafe fn set_string<M: CoSimModel>(
             match arrays(inst, op, slice(vr, nvr), nvr, slice(v, nv), nv) {
                 Ok((vr, _)) => match c_strs(v, nv) {
                     Ok(values) => inst.set_string(vr, &values),
-                    Err(_) => inst.error("fmi3SetString: a value is NULL or not UTF-8"),
+                    Err(bad) => {
+                        let which =
+                            bad.map_or("values is NULL".into(), |b| abi::bad_string(inst, vr, b));
+                        inst.error(&format!("fmi3SetString: {which}"))
+                    }
                 },
                 Err(s) => s,
             }

@@ -74,6 +74,10 @@ pub struct Variable {
     pub causality: Causality,
     pub variability: Variability,
     pub start: Option<Start>,
+    /// The domain's inclusive bounds from the description's `min`/`max` (Real and Integer);
+    /// the layer refuses a parameter outside them before the model calculates.
+    pub min: Option<f64>,
+    pub max: Option<f64>,
 }
 
 /// What a model sees of its environment while it computes.
@@ -147,6 +151,13 @@ pub trait CoSimModel: Sized + 'static {
         Ok(())
     }
 
+    /// Checks, before any work, that the model can take the step [t, t + h) (its work bound,
+    /// the smallest step it resolves). On `Err` the layer reports fmi2Error/fmi3Error and
+    /// the instance stays as it was, usable (the standard's Error: the master may continue).
+    fn check_step(&self, _ctx: &Context, _t: f64, _h: f64) -> Result<(), String> {
+        Ok(())
+    }
+
     /// Advances from `t` to `t + h` (the layer has checked that `t` continues the last step
     /// and that `h > 0`).
     fn do_step(&mut self, ctx: &Context, t: f64, h: f64) -> Result<(), String>;
@@ -155,6 +166,18 @@ pub trait CoSimModel: Sized + 'static {
     /// filters, counters). Variable values are saved by the layer.
     fn save_state(&self, w: &mut StateWriter);
     fn load_state(&mut self, r: &mut StateReader) -> Result<(), String>;
+}
+
+/// A number for a message, as C's `%g` would put it but exact: the shortest decimal that
+/// reads back as `x`, in positional notation between 1e-5 and 1e7, in exponent notation
+/// outside (never a 309-digit literal).
+pub fn num(x: f64) -> String {
+    let a = x.abs();
+    if a == 0.0 || !a.is_finite() || (1e-5..1e7).contains(&a) {
+        format!("{x}")
+    } else {
+        format!("{x:e}")
+    }
 }
 
 /// Exports the FMI 2.0 and the FMI 3.0 co-simulation C ABI for a model type, from one

@@ -233,9 +233,9 @@ fn hinf_poles(order: usize, zeros: &[C64], h_inf: f64) -> Result<Vec<C64>, Strin
         if x > 1e6 {
             // DELSIG sets the poles to 0 here with a warning; that FIR NTF has
             // |NTF(−1)| = 2^n > H_inf, so it would silently break the bound.
-            return Err(format!(
-                "h_inf: unable to achieve H_inf = {h_inf} (pole parameter diverged)"
-            ));
+            return Err(unreachable(order, zeros, h_inf).unwrap_or_else(|| {
+                format!("h_inf: unable to achieve H_inf = {h_inf} (pole parameter diverged)")
+            }));
         }
         if !x.is_finite() {
             break;
@@ -246,9 +246,25 @@ fn hinf_poles(order: usize, zeros: &[C64], h_inf: f64) -> Result<Vec<C64>, Strin
         // residual is negligible.
         return Ok(p);
     }
-    Err(format!(
+    Err(unreachable(order, zeros, h_inf).unwrap_or_else(|| format!(
         "h_inf: pole iteration for H_inf = {h_inf} did not converge in {HINF_ITN_LIMIT} steps (residual {last_f:e})"
-    ))
+    )))
+}
+
+/// Why no poles can reach NTF(−1) = H_inf, if the zeros are the cause: the largest
+/// |NTF(−1)| any poles inside the unit circle give is that of poles at 0, ∏|1 + zᵢ|, which
+/// zeros spread up towards z = −1 (a low OSR: the band [0, π/OSR] is most of [0, π]) bring
+/// below H_inf. The error names `osr`, the parameter that spread them.
+fn unreachable(order: usize, zeros: &[C64], h_inf: f64) -> Option<String> {
+    let reach: f64 = zeros
+        .iter()
+        .map(|z| (C64::new(1.0, 0.0) + z).norm())
+        .product();
+    (reach < h_inf).then(|| {
+        format!(
+            "osr: too low for order {order}: its zeros, spread over the signal band [0, pi/osr], leave |NTF(-1)| at most {reach:.4} whatever the poles, below h_inf = {h_inf}; raise osr (or use opt 0, zeros at DC)"
+        )
+    })
 }
 
 /// DELSIG's `ds_synNTFobj1` for f0 = 0: 20·log10 rmsGain(NTF, 0, 0.5/OSR) as a function of the

@@ -4,10 +4,11 @@
 //! step.
 
 use crate::design::{check_slip, impulse_l1_norm, Design, DesignInputs, Ntf};
-use crate::modulator::Modulator;
+use crate::modulator::{quantize, Modulator};
 use crate::noise;
 use drive_math::{admittance, bilinear};
-use fmi_export::{CoSimModel, Context, StateReader, StateWriter};
+use fmi_export::{num, CoSimModel, Context, StateReader, StateWriter};
+use std::collections::VecDeque;
 
 mod md {
     include!(concat!(env!("OUT_DIR"), "/model_description.rs"));
@@ -58,6 +59,12 @@ pub struct DeltaSigmaModulator {
     switch_count: u64,
     /// Simulated time since the start, to the end of the last step.
     elapsed: f64,
+    /// The design parameters when the NTF in force was designed: a tunable one set since,
+    /// that the design does not use, is reported as having no effect.
+    applied: Design,
+    /// The ticks (indices) at which the level changed, within the last `recent_window()`
+    /// ticks: `switching_rate_recent`.
+    recent: VecDeque<u64>,
 }
 
 /// Index of the first tick at or after the end of a step, `x` = (t + h − t_start)·fs: x
@@ -120,6 +127,36 @@ impl DeltaSigmaModulator {
         }
     }
 
+    /// The window of `switching_rate_recent` in ticks: one fundamental period,
+    /// round(fs/eval_frequency) (at least 1); all ticks if eval_frequency is 0.
+    fn recent_window(&self) -> u64 {
+        let d = &self.design.ctx;
+        let w = (d.fs / d.eval_frequency).round();
+        if w.is_finite() && w < u64::MAX as f64 {
+            (w as u64).max(1)
+        } else {
+            u64::MAX
+        }
+    }
+
+    /// Level changes per second over the last `recent_window()` ticks (all ticks while fewer
+    /// have run).
+    fn switching_rate_recent(&self) -> f64 {
+        let span = self.recent_window().min(self.next_tick);
+        if span == 0 {
+            return 0.0;
+        }
+        self.recent.len() as f64 * self.design.ctx.fs / span as f64
+    }
+
+    /// Forgets the level changes that left the window.
+    fn trim_recent(&mut self) {
+        let oldest = self.next_tick.saturating_sub(self.recent_window());
+        while self.recent.front().is_some_and(|&k| k < oldest) {
+            self.recent.pop_front();
+        }
+    }
+
     fn quantizer_step(&self) -> f64 {
         2.0 * self.v_full_scale / (self.levels - 1) as f64
     }
@@ -156,10 +193,10 @@ impl DeltaSigmaModulator {
 
     /// The calculated parameters that describe `ntf` and the overload bound, given its
     /// `prediction` (computed first, so that a failure changes nothing).
-    fn describe(&mut self, ntf: &Ntf, (g, snr): (f64, f64)) {
+    fn describe(&mut self, ntf: &Ntf, peak: f64, (g, snr): (f64, f64)) {
         self.noise_gain = g;
         self.predicted_snr_db = snr;
-        self.ntf_peak_gain = noise::peak_gain(&ntf.b, &ntf.a).0;
+        self.ntf_peak_gain = peak;
         self.ntf_json = ntf.to_json();
         // If every quantization error stayed within ±1 (no overload), |y| ≤ |u| + ‖h‖₁ − 1
         // with |u| ≤ L − 1; beyond (L − 1) + ‖h‖₁ the loop has left its stable regime.
@@ -198,6 +235,8 @@ impl CoSimModel for DeltaSigmaModulator {
             level: 0.0,
             switch_count: 0,
             elapsed: 0.0,
+            applied: Design::default(),
+            recent: VecDeque::new(),
         }
     }
 
@@ -220,6 +259,7 @@ impl CoSimModel for DeltaSigmaModulator {
             vr::Y_PEAK => self.y_peak,
             vr::STABILITY_MARGIN => (self.y_bound - self.y_peak) / self.y_bound,
             vr::SWITCHING_RATE => self.switching_rate(),
+            vr::SWITCHING_RATE_RECENT => self.switching_rate_recent(),
             _ => self.design.get_real(r).unwrap_or(f64::NAN),
         }
     }
@@ -236,7 +276,7 @@ impl CoSimModel for DeltaSigmaModulator {
             vr::V_REF => self.v_ref = x,
             vr::V_OUT_AVG => self.v_out_avg = x,
             vr::Y_PEAK => self.y_peak = x,
-            // v_out, predicted_snr_paper_db, stability_margin and switching_rate are derived
+            // v_out, predicted_snr_paper_db, stability_margin and the switching rates are derived
             _ => {
                 self.design.set_real(r, x);
             }
@@ -315,12 +355,16 @@ impl CoSimModel for DeltaSigmaModulator {
         }
         // The design is the expensive part: redo it only when its inputs changed.
         let inputs = self.design.inputs()?;
-        let ntf = match &self.ntf {
-            Some((cached, ntf)) if *cached == inputs => ntf.clone(),
+        let (ntf, peak) = match &self.ntf {
+            Some((cached, ntf)) if *cached == inputs => (ntf.clone(), self.ntf_peak_gain),
             _ => {
                 let ntf = inputs.design()?;
+                let peak = noise::peak_gain(&ntf.b, &ntf.a).0;
+                if let Some(w) = inputs.check(&ntf, peak)? {
+                    ctx.warning(&w);
+                }
                 self.ntf = Some((inputs, ntf.clone()));
-                ntf
+                (ntf, peak)
             }
         };
         let prediction = self.prediction(&ntf)?;
@@ -333,14 +377,17 @@ impl CoSimModel for DeltaSigmaModulator {
             self.seed,
         )?);
         self.modulator_params = (levels, self.dither, self.seed);
-        self.describe(&ntf, prediction);
+        self.describe(&ntf, peak, prediction);
         self.v_out_avg = 0.0;
         self.y_peak = 0.0;
         self.overload = false;
         self.next_tick = 0;
-        self.level = 0.0;
+        // Before the first tick v_out is a level: the quantizer's for the initial input.
+        self.level = quantize(self.v_ref / self.v_full_scale * (levels - 1) as f64, levels);
         self.switch_count = 0;
         self.elapsed = 0.0;
+        self.applied = self.design.clone();
+        self.recent.clear();
         ctx.info(&format!(
             "NTF {}: peak gain {:.6}, noise gain {:.6e}, predicted SNR {:.3} dB",
             self.ntf_json, self.ntf_peak_gain, self.noise_gain, self.predicted_snr_db
@@ -358,29 +405,61 @@ impl CoSimModel for DeltaSigmaModulator {
         };
         let inputs = self.design.inputs()?;
         if *designed == inputs {
+            if self.design != self.applied {
+                ctx.warning(&format!(
+                    "design_slip: set to {} between steps, but ntf_design = {} does not use it: no effect, the NTF in force stays",
+                    num(self.design.get_real(vr::DESIGN_SLIP).unwrap_or(f64::NAN)),
+                    inputs.method.get().name()
+                ));
+                self.applied = self.design.clone();
+            }
             return Ok(());
         }
         let t0 = std::time::Instant::now();
         let ntf = inputs.design()?;
+        let peak = noise::peak_gain(&ntf.b, &ntf.a).0;
+        let warning = inputs.check(&ntf, peak)?;
         let prediction = self.prediction(&ntf)?;
         let Some(m) = self.modulator.as_mut() else {
             return Err("not initialized".into());
         };
         m.retarget(&ntf.b)?;
         let ms = t0.elapsed().as_secs_f64() * 1e3;
-        self.describe(&ntf, prediction);
+        self.describe(&ntf, peak, prediction);
+        if let Some(w) = warning {
+            ctx.warning(&w);
+        }
         ctx.info(&format!(
-            "{:?}: NTF re-designed in {ms:.2} ms, in force from tick {}: peak gain {:.6}, predicted SNR {:.3} dB",
-            inputs.method.get(),
+            "NTF re-designed ({}) in {ms:.2} ms, in force from tick {}: peak gain {:.6}, predicted SNR {:.3} dB",
+            inputs.method.get().summary(),
             self.next_tick,
             self.ntf_peak_gain,
             self.predicted_snr_db
         ));
         self.ntf = Some((inputs, ntf));
+        self.applied = self.design.clone();
+        Ok(())
+    }
+
+    /// The work bound: a step of more than `MAX_TICKS_PER_STEP` ticks is refused before it
+    /// starts (the instance stays usable).
+    fn check_step(&self, ctx: &Context, t: f64, h: f64) -> Result<(), String> {
+        let fs = self.design.ctx.fs;
+        let end = tick_end((t + h - ctx.start_time) * fs);
+        if end.saturating_sub(self.next_tick) > MAX_TICKS_PER_STEP {
+            return Err(format!(
+                "communicationStepSize {} s spans about {} clock ticks at fs = {} Hz, more than the {MAX_TICKS_PER_STEP} one step may run (about 10 s of work); use shorter steps",
+                num(h),
+                num(h * fs),
+                num(fs)
+            ));
+        }
         Ok(())
     }
 
     fn do_step(&mut self, ctx: &Context, t: f64, h: f64) -> Result<(), String> {
+        self.check_step(ctx, t, h)?;
+        let window = self.recent_window();
         let Some(m) = self.modulator.as_mut() else {
             return Err("not initialized".into());
         };
@@ -390,12 +469,6 @@ impl CoSimModel for DeltaSigmaModulator {
         let x0 = (t - ctx.start_time) * fs;
         let x1 = (t + h - ctx.start_time) * fs;
         let end = tick_end(x1);
-        if end.saturating_sub(self.next_tick) > MAX_TICKS_PER_STEP {
-            return Err(format!(
-                "communicationStepSize {h} s spans {} clock ticks, more than the {MAX_TICKS_PER_STEP} one step may run (about 10 s of work); use shorter steps",
-                end - self.next_tick
-            ));
-        }
         let scale = (self.levels - 1) as f64;
         let u = self.v_ref / self.v_full_scale * scale;
         let first = self.next_tick;
@@ -404,8 +477,13 @@ impl CoSimModel for DeltaSigmaModulator {
         let mut prev = if first == 0 { f64::NAN } else { level_before };
         let (mut sum, mut switches) = (0.0, 0u64);
         let mut y_peak = self.y_peak;
+        // Only the changes of the last `window` ticks can count for switching_rate_recent.
+        let recent_from = end.saturating_sub(window);
         while self.next_tick < end {
             let (q, y) = m.tick(u);
+            if q != prev && self.next_tick > 0 && self.next_tick >= recent_from {
+                self.recent.push_back(self.next_tick);
+            }
             switches += (q != prev) as u64;
             prev = q;
             sum += q;
@@ -421,15 +499,17 @@ impl CoSimModel for DeltaSigmaModulator {
                 if !self.overload {
                     self.overload = true;
                     ctx.warning(&format!(
-                        "overload at t = {}: |y| = {ya:.3} exceeds the stability bound {:.3} (v_ref = {} V); the loop filter is reset on each overload",
-                        ctx.start_time + (self.next_tick - 1) as f64 / fs,
+                        "overload at t = {} s: |y| = {} exceeds the stability bound {:.3} (v_ref = {} V); the loop filter is reset on each overload",
+                        num(ctx.start_time + (self.next_tick - 1) as f64 / fs),
+                        num(ya),
                         self.y_bound,
-                        self.v_ref
+                        num(self.v_ref)
                     ));
                 }
             }
         }
         let ticks = self.next_tick - first;
+        self.trim_recent();
         self.y_peak = y_peak;
         self.elapsed = t + h - ctx.start_time;
         if ticks == 0 {
@@ -460,6 +540,8 @@ impl CoSimModel for DeltaSigmaModulator {
         w.f64(self.level);
         w.u64(self.switch_count);
         w.f64(self.elapsed);
+        w.u64(self.recent.len() as u64);
+        self.recent.iter().for_each(|&k| w.u64(k));
         match (&self.ntf, &self.modulator) {
             (Some((inputs, ntf)), Some(m)) => {
                 // What `calculate` built, with the parameters it built it from: in
@@ -487,6 +569,12 @@ impl CoSimModel for DeltaSigmaModulator {
         self.level = r.f64()?;
         self.switch_count = r.u64()?;
         self.elapsed = r.f64()?;
+        let n = r.u64()?;
+        let mut recent = VecDeque::new();
+        for _ in 0..n {
+            recent.push_back(r.u64()?);
+        }
+        self.recent = recent;
         if r.bool()? {
             // The design is not redone: the saved coefficients are the design.
             let corrupt = |e: String| format!("FMU state corrupt: {e}");
@@ -504,6 +592,7 @@ impl CoSimModel for DeltaSigmaModulator {
             self.modulator = Some(m);
             self.modulator_params = (levels, dither, seed);
         }
+        self.applied = self.design.clone();
         Ok(())
     }
 }

@@ -276,15 +276,31 @@ impl CoSimModel for InductionMotor {
         Ok(())
     }
 
-    fn do_step(&mut self, _ctx: &Context, _t: f64, h: f64) -> Result<(), String> {
+    /// Refused before any work, the instance unchanged: a step whose sub-step count exceeds
+    /// the work bound, and a subnormal step (the step averages divide by h, and 1/h
+    /// overflows below ~5.6e-309 s).
+    fn check_step(&self, _ctx: &Context, _t: f64, h: f64) -> Result<(), String> {
+        if !(1.0 / h).is_finite() {
+            return Err(format!(
+                "communicationStepSize {} s is too small: the step averages divide by it and 1/h overflows (steps must be at least about 5.6e-309 s)",
+                fmi_export::num(h),
+            ));
+        }
         if matches!(self.sim, Some(Sim::Nonlinear(_)))
             && h / physics::MAX_SUBSTEP > MAX_SUBSTEPS_PER_STEP
         {
             return Err(format!(
-                "communicationStepSize {h} s needs more than {MAX_SUBSTEPS_PER_STEP} internal sub-steps of {} s (about 10 s of work); use shorter steps",
+                "communicationStepSize {} s needs more than {} internal sub-steps of {} s (about 10 s of work); use shorter steps",
+                fmi_export::num(h),
+                fmi_export::num(MAX_SUBSTEPS_PER_STEP),
                 physics::MAX_SUBSTEP
             ));
         }
+        Ok(())
+    }
+
+    fn do_step(&mut self, ctx: &Context, t: f64, h: f64) -> Result<(), String> {
+        self.check_step(ctx, t, h)?;
         let out = match &mut self.sim {
             Some(Sim::Nonlinear(m)) => m.step(self.v_abc, self.load_torque, h),
             Some(Sim::Linearized(m)) => m.step(self.v_abc, h),

@@ -8,6 +8,7 @@ use super::logger::Logger;
 use super::machine::{self, Op, Phase, Version};
 use super::state::{self, StateWriter};
 use crate::{Causality, CoSimModel, Context, Start, VarType, Variability, Variable};
+use std::collections::HashSet;
 use std::ffi::CString;
 
 /// The status of a call; FMI 2.0 and FMI 3.0 use the same codes for these five.
@@ -47,6 +48,8 @@ pub fn independent_variable(variables: &[Variable]) -> Variable {
         causality: Causality::Independent,
         variability: Variability::Continuous,
         start: None,
+        min: None,
+        max: None,
     }
 }
 
@@ -57,6 +60,8 @@ pub struct Instance<M: CoSimModel> {
     pub(crate) phase: Phase,
     time: f64,
     start_time: f64,
+    /// `stopTime` if the experiment declared one: no step may end after it.
+    stop_time: Option<f64>,
     /// Parameters changed since the last `calculate`.
     dirty: bool,
     /// vr → index into `M::VARIABLES` ([`TIME_INDEX`]: the independent variable).
@@ -64,6 +69,10 @@ pub struct Instance<M: CoSimModel> {
     time_variable: Option<Variable>,
     /// Keeps the strings returned by a get of strings alive until the next call.
     pub(crate) string_buffer: Vec<CString>,
+    /// The addresses of the FMU-state handles this instance made and has not freed: the C
+    /// glue checks a handle against them before it reads through it, and frees the rest with
+    /// the instance.
+    pub(crate) live_states: HashSet<usize>,
 }
 
 impl<M: CoSimModel> Instance<M> {
@@ -93,10 +102,12 @@ impl<M: CoSimModel> Instance<M> {
             phase: Phase::Instantiated,
             time: 0.0,
             start_time: 0.0,
+            stop_time: None,
             dirty: true,
             index,
             time_variable,
             string_buffer: Vec::new(),
+            live_states: HashSet::new(),
         };
         inst.apply_start_values();
         inst
@@ -205,25 +216,73 @@ impl<M: CoSimModel> Instance<M> {
         }
     }
 
-    /// Runs `calculate` if parameters changed since it last ran.
-    fn ensure_calculated(&mut self, op: Op) -> Result<(), Status> {
+    /// Runs `calculate` if parameters changed since it last ran, after checking every
+    /// parameter against its domain. `Ok(true)` if the calculation warned.
+    fn ensure_calculated(&mut self, op: Op) -> Result<bool, Status> {
         if !self.dirty {
-            return Ok(());
+            return Ok(false);
         }
+        let vrs: Vec<u32> = M::VARIABLES
+            .iter()
+            .filter(|v| v.causality == Causality::Parameter)
+            .map(|v| v.vr)
+            .collect();
+        self.check_domains(op, &vrs)?;
         let ctx = Context::new(self.start_time, &self.logger);
         let result = self.model.calculate(&ctx);
         match result {
             Ok(()) => {
                 self.dirty = false;
-                Ok(())
+                Ok(ctx.warned.get())
             }
             Err(msg) => Err(self.error(&format!("{}: {msg}", self.fname(op)))),
         }
     }
 
+    /// Each Real or Integer variable of `vrs` within the `min`/`max` of its description:
+    /// `Err` with "<function>: <name>: must be in [min, max], got x" otherwise.
+    fn check_domains(&self, op: Op, vrs: &[u32]) -> Result<(), Status> {
+        for &vr in vrs {
+            let Some(v) = self.variable_of(vr) else {
+                continue;
+            };
+            if v.min.is_none() && v.max.is_none() {
+                continue;
+            }
+            let (x, shown) = match v.ty {
+                VarType::Real => {
+                    let x = self.model.get_real(vr);
+                    (x, crate::num(x))
+                }
+                VarType::Integer => {
+                    let x = self.model.get_integer(vr);
+                    (x as f64, x.to_string())
+                }
+                _ => continue,
+            };
+            let (lo, hi) = (
+                v.min.unwrap_or(f64::NEG_INFINITY),
+                v.max.unwrap_or(f64::INFINITY),
+            );
+            if !(x >= lo && x <= hi) {
+                let bound = match (v.min, v.max) {
+                    (Some(lo), Some(hi)) => format!("in [{}, {}]", crate::num(lo), crate::num(hi)),
+                    (Some(lo), None) => format!(">= {}", crate::num(lo)),
+                    _ => format!("<= {}", crate::num(hi)),
+                };
+                return Err(self.error(&format!(
+                    "{}: {}: must be {bound}, got {shown}",
+                    self.fname(op),
+                    v.name
+                )));
+            }
+        }
+        Ok(())
+    }
+
     /// Resolves and checks value references for a get; computes calculated values if needed.
     /// Returns whether `time` is among them (its value is the layer's).
-    fn prepare_get(&mut self, vrs: &[u32], ty: VarType) -> Result<bool, Status> {
+    fn prepare_get(&mut self, vrs: &[u32], ty: VarType) -> Result<(bool, Status), Status> {
         let op = Op::Get(ty);
         self.require(op)?;
         let (mut needs_calculation, mut time) = (false, false);
@@ -247,10 +306,14 @@ impl<M: CoSimModel> Instance<M> {
             );
             time |= v.causality == Causality::Independent;
         }
-        if needs_calculation && self.phase == Phase::InitializationMode {
-            self.ensure_calculated(op)?;
+        let mut status = Status::Ok;
+        if needs_calculation
+            && self.phase == Phase::InitializationMode
+            && self.ensure_calculated(op)?
+        {
+            status = Status::Warning;
         }
-        Ok(time)
+        Ok((time, status))
     }
 
     /// Checks that each variable may be set now (FMI 2.0 §4.2.4, FMI 3.0 §2.3 and §4.2.1).
@@ -299,7 +362,7 @@ impl<M: CoSimModel> Instance<M> {
     }
 
     pub fn get_real(&mut self, vrs: &[u32], out: &mut [f64]) -> Status {
-        let time = match self.prepare_get(vrs, VarType::Real) {
+        let (time, status) = match self.prepare_get(vrs, VarType::Real) {
             Ok(t) => t,
             Err(s) => return s,
         };
@@ -310,41 +373,44 @@ impl<M: CoSimModel> Instance<M> {
                 self.model.get_real(vr)
             };
         }
-        Status::Ok
+        status
     }
 
     pub fn get_integer(&mut self, vrs: &[u32], out: &mut [i32]) -> Status {
-        if let Err(s) = self.prepare_get(vrs, VarType::Integer) {
-            return s;
-        }
+        let status = match self.prepare_get(vrs, VarType::Integer) {
+            Ok((_, s)) => s,
+            Err(s) => return s,
+        };
         for (o, &vr) in out.iter_mut().zip(vrs) {
             *o = self.model.get_integer(vr);
         }
-        Status::Ok
+        status
     }
 
     pub fn get_boolean(&mut self, vrs: &[u32], out: &mut [bool]) -> Status {
-        if let Err(s) = self.prepare_get(vrs, VarType::Boolean) {
-            return s;
-        }
+        let status = match self.prepare_get(vrs, VarType::Boolean) {
+            Ok((_, s)) => s,
+            Err(s) => return s,
+        };
         for (o, &vr) in out.iter_mut().zip(vrs) {
             *o = self.model.get_boolean(vr);
         }
-        Status::Ok
+        status
     }
 
     /// Fills `string_buffer` with the values; the adapter hands out pointers into it.
     pub fn get_string(&mut self, vrs: &[u32]) -> Status {
-        if let Err(s) = self.prepare_get(vrs, VarType::String) {
-            return s;
-        }
+        let status = match self.prepare_get(vrs, VarType::String) {
+            Ok((_, s)) => s,
+            Err(s) => return s,
+        };
         self.string_buffer = vrs
             .iter()
             .map(|&vr| {
                 CString::new(self.model.get_string(vr).replace('\0', "")).expect("NULs removed")
             })
             .collect();
-        Status::Ok
+        status
     }
 
     /// The strings of the last successful [`Instance::get_string`].
@@ -379,15 +445,25 @@ impl<M: CoSimModel> Instance<M> {
         }
         if tuning {
             let ctx = Context::new(self.start_time, &self.logger);
-            let result = self.model.tune(&ctx);
-            if let Err(msg) = result {
+            // Ok(message) from the model, Err(status) from a domain check (already logged).
+            let failure = match self.check_domains(op, vrs) {
+                Err(s) => Some(Err(s)),
+                Ok(()) => self.model.tune(&ctx).err().map(Ok),
+            };
+            if let Some(failure) = failure {
                 for (&vr, &x) in vrs.iter().zip(&previous) {
                     self.model.set_real(vr, x);
                 }
-                return self.error(&format!(
-                    "{}: {msg}; the previous values stay in force",
-                    self.fname(op)
-                ));
+                return match failure {
+                    Ok(msg) => self.error(&format!(
+                        "{}: {msg}; the previous values stay in force",
+                        self.fname(op)
+                    )),
+                    Err(status) => status,
+                };
+            }
+            if ctx.warned.get() {
+                return Status::Warning;
             }
         }
         Status::Ok
@@ -468,6 +544,7 @@ impl<M: CoSimModel> Instance<M> {
             return s;
         }
         self.start_time = start;
+        self.stop_time = stop;
         self.time = start;
         Status::Ok
     }
@@ -497,6 +574,7 @@ impl<M: CoSimModel> Instance<M> {
             return s;
         }
         self.start_time = start;
+        self.stop_time = stop;
         self.time = start;
         self.phase = Phase::InitializationMode;
         Status::Ok
@@ -507,13 +585,20 @@ impl<M: CoSimModel> Instance<M> {
         if let Err(s) = self.require(op) {
             return s;
         }
-        if let Err(s) = self.ensure_calculated(op) {
-            self.phase = Phase::Error;
-            return s;
-        }
+        let warned = match self.ensure_calculated(op) {
+            Ok(w) => w,
+            Err(s) => {
+                self.phase = Phase::Error;
+                return s;
+            }
+        };
         self.phase = Phase::StepComplete;
         self.time = self.start_time;
-        Status::Ok
+        if warned {
+            Status::Warning
+        } else {
+            Status::Ok
+        }
     }
 
     pub fn do_step(&mut self, t: f64, h: f64) -> Status {
@@ -523,19 +608,43 @@ impl<M: CoSimModel> Instance<M> {
         // Two compares (`h.is_finite()` here compiled to a ~25-instruction classification).
         if !(h > 0.0 && h < f64::INFINITY) {
             return self.error(&format!(
-                "{}: communicationStepSize must be finite and > 0, got {h}",
-                self.fname(Op::DoStep)
+                "{}: communicationStepSize must be finite and > 0, got {}",
+                self.fname(Op::DoStep),
+                crate::num(h)
             ));
         }
         let t_finite = t.abs() < f64::INFINITY; // false for NaN too
         if !t_finite || (t - self.time).abs() > TIME_TOLERANCE * self.time.abs().max(1.0) {
             return self.error(&format!(
-                "{}: currentCommunicationPoint {t} does not continue the last step, which ended at {}",
+                "{}: currentCommunicationPoint {} does not continue the last step, which ended at {}",
                 self.fname(Op::DoStep),
-                self.time
+                crate::num(t),
+                crate::num(self.time)
+            ));
+        }
+        if let Some(stop) = self
+            .stop_time
+            .filter(|&stop| t + h > stop + TIME_TOLERANCE * stop.abs().max(1.0))
+        {
+            return self.error(&format!(
+                "{}: the step [{}, {}] s ends after the stopTime {} s declared at {}; the instance is unchanged",
+                self.fname(Op::DoStep),
+                crate::num(t),
+                crate::num(t + h),
+                crate::num(stop),
+                self.fname(Op::SetupExperiment)
             ));
         }
         let ctx = Context::new(self.start_time, &self.logger);
+        // A step the model refuses before doing any work leaves the instance as it was:
+        // fmi2Error/fmi3Error, and the master may go on with another step.
+        if let Err(msg) = self.model.check_step(&ctx, t, h) {
+            return self.error(&format!(
+                "{} at t = {}: {msg}; nothing was computed, the instance is unchanged",
+                self.fname(Op::DoStep),
+                crate::num(t)
+            ));
+        }
         let result = self.model.do_step(&ctx, t, h);
         let warned = ctx.warned.get();
         match result {
@@ -549,7 +658,11 @@ impl<M: CoSimModel> Instance<M> {
             }
             Err(msg) => {
                 self.phase = Phase::Error;
-                self.error(&format!("{} at t = {t}: {msg}", self.fname(Op::DoStep)))
+                self.error(&format!(
+                    "{} at t = {}: {msg}",
+                    self.fname(Op::DoStep),
+                    crate::num(t)
+                ))
             }
         }
     }
@@ -568,6 +681,7 @@ impl<M: CoSimModel> Instance<M> {
         self.phase = Phase::Instantiated;
         self.time = 0.0;
         self.start_time = 0.0;
+        self.stop_time = None;
         self.dirty = true;
         Status::Ok
     }

@@ -22,11 +22,16 @@ pub struct Logger {
 }
 
 impl Logger {
-    /// Errors and warnings are on from the start; the other categories follow `logging_on`.
+    /// Errors and warnings are on from the start; the other categories follow `logging_on`,
+    /// except the per-call trace `logCalls`, which is on only once `fmi*SetDebugLogging`
+    /// names it (or names no category: "all"). FMI 3.0 leaves it to the FMU which categories
+    /// `loggingOn` enables ("Which LogCategories the FMU sets is unspecified"); FMI 2.0 only
+    /// says that debug logging is enabled. A trace of every call (one line per fmi2DoStep,
+    /// 480,000 lines for 0.8 s of a drive) is not what `loggingOn` is asked for.
     pub fn new(sink: Option<Sink>, categories: &'static [&'static str], logging_on: bool) -> Self {
         let enabled = categories
             .iter()
-            .map(|c| logging_on || *c == ERROR || *c == WARNING)
+            .map(|c| (logging_on && *c != CALLS) || *c == ERROR || *c == WARNING)
             .collect();
         let calls = categories.iter().position(|c| *c == CALLS);
         Logger {
@@ -107,7 +112,11 @@ mod tests {
     #[test]
     fn named_categories_on_enable_exactly_those() {
         let mut l = Logger::new(None, CATS, true);
-        assert_eq!(enabled(&l), CATS);
+        assert_eq!(
+            enabled(&l),
+            [WARNING, ERROR, INFO],
+            "loggingOn alone: no call trace"
+        );
         l.set_categories(true, &[INFO]).unwrap();
         assert_eq!(enabled(&l), [INFO]);
         l.set_categories(true, &[CALLS, ERROR]).unwrap();

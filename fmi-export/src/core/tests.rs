@@ -27,6 +27,8 @@ const fn var(
         causality,
         variability,
         start,
+        min: None,
+        max: None,
     }
 }
 

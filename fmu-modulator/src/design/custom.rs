@@ -20,6 +20,10 @@ impl NtfMethod for Custom {
         "custom"
     }
 
+    fn summary(&self) -> String {
+        format!("custom: ntf_custom {}", self.ntf_custom)
+    }
+
     fn get_string(&self, r: u32) -> Option<String> {
         (r == vr::NTF_CUSTOM).then(|| self.ntf_custom.clone())
     }

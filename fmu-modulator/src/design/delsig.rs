@@ -21,6 +21,13 @@ impl NtfMethod for Delsig {
         "delsig"
     }
 
+    fn summary(&self) -> String {
+        format!(
+            "delsig: order {}, osr {}, opt {}",
+            self.order, self.osr, self.opt
+        )
+    }
+
     fn get_real(&self, r: u32) -> Option<f64> {
         (r == vr::OSR).then_some(self.osr)
     }

@@ -32,6 +32,8 @@ pub trait NtfMethod: std::fmt::Debug {
     fn id(&self) -> i32;
     /// Its name in the selector's items.
     fn name(&self) -> &'static str;
+    /// Its name and parameters in words, for the log.
+    fn summary(&self) -> String;
 
     fn get_real(&self, _vr: u32) -> Option<f64> {
         None
@@ -298,7 +300,45 @@ pub struct DesignInputs {
     pub method: Method,
 }
 
+/// Relative tolerance of the check of a delivered NTF's peak gain against `h_inf`.
+pub const H_INF_TOLERANCE: f64 = 1e-5;
+
 impl DesignInputs {
+    /// The check of every delivered NTF (of peak gain `peak`) against the request: stable (every pole inside the
+    /// unit circle), and a peak gain within `h_inf`·(1 + [`H_INF_TOLERANCE`]) for the methods
+    /// that design to `h_inf`. `Err` names the parameter; `Ok(Some(warning))` where DELSIG's
+    /// own algorithm returns a design above `h_inf` (it pins |NTF(−1)| = h_inf and bounds the
+    /// gain nowhere else; parity with the toolbox keeps its design, the warning names h_inf
+    /// and the peak reached). A custom NTF is the request itself: only its stability is
+    /// checked (when parsed), its peak gain is reported in `ntf_peak_gain`.
+    #[allow(clippy::neg_cmp_op_on_partial_ord)] // NaN fails the checks
+    pub fn check(&self, ntf: &Ntf, peak: f64) -> Result<Option<String>, String> {
+        let r = ntf.poles.iter().map(|p| p.norm()).fold(0.0, f64::max);
+        let h = self.ctx.h_inf;
+        let (param, method) = match &self.method {
+            Method::Custom(_) => ("ntf_custom", "custom"),
+            Method::Delsig(_) => ("h_inf", "delsig"),
+            Method::MotorFir(_) => ("h_inf", "motor_fir"),
+        };
+        if !(r < 1.0) || !peak.is_finite() {
+            return Err(format!(
+                "{param}: the {method} design is unstable (largest pole magnitude {r}, peak gain {peak})"
+            ));
+        }
+        if matches!(self.method, Method::Custom(_)) || peak <= h * (1.0 + H_INF_TOLERANCE) {
+            return Ok(None);
+        }
+        match &self.method {
+            Method::Delsig(d) => Ok(Some(format!(
+                "h_inf: DELSIG's synthesizeNTF(order {}, osr {}, opt {}) returns an NTF of peak gain {peak:.6} above h_inf = {h} (it sets |NTF(-1)| = h_inf; at low osr, high order or opt 2 the gain peaks elsewhere); delivered as DELSIG designs it. For an NTF within h_inf raise osr, lower order or use opt 0 or 1",
+                d.order, d.osr, d.opt
+            ))),
+            _ => Err(format!(
+                "h_inf: the {method} design reached a peak gain {peak:.6} above h_inf = {h}; try a higher fir_order or a larger h_inf"
+            )),
+        }
+    }
+
     /// Validates the parameters, then designs.
     pub fn design(&self) -> Result<Ntf, String> {
         let m = self.method.get();

@@ -27,6 +27,13 @@ impl NtfMethod for MotorFir {
         "motor_fir"
     }
 
+    fn summary(&self) -> String {
+        format!(
+            "motor_fir: fir_order {}, design_slip {}, fir_band_zero {}",
+            self.fir_order, self.design_slip, self.fir_band_zero
+        )
+    }
+
     fn get_real(&self, r: u32) -> Option<f64> {
         (r == vr::DESIGN_SLIP).then_some(self.design_slip)
     }

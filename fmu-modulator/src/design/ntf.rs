@@ -89,6 +89,34 @@ impl Ntf {
     pub fn parse_custom(json: &str) -> Result<Ntf, String> {
         let v: Value = serde_json::from_str(json).map_err(|e| format!("not valid JSON ({e})"))?;
         let obj = v.as_object().ok_or("must be a JSON object")?;
+        if let Some(k) = obj
+            .keys()
+            .find(|k| !["b", "a", "zeros", "poles"].contains(&k.as_str()))
+        {
+            return Err(format!(
+                "unknown key \"{k}\" (the keys are \"b\" and \"a\", or \"zeros\" and \"poles\")"
+            ));
+        }
+        let ba = obj.contains_key("b") || obj.contains_key("a");
+        if ba && (obj.contains_key("zeros") || obj.contains_key("poles")) {
+            // Both forms, as the `ntf` output gives them: accepted only if they are one NTF.
+            let only = |keep: [&str; 2]| {
+                let mut o = obj.clone();
+                o.retain(|k, _| keep.contains(&k.as_str()));
+                Ntf::parse_custom(&Value::Object(o).to_string())
+            };
+            let (from_ba, from_zp) = (only(["b", "a"])?, only(["zeros", "poles"])?);
+            let same = |x: &[f64], y: &[f64]| {
+                x.len() == y.len()
+                    && x.iter()
+                        .zip(y)
+                        .all(|(p, q)| (p - q).abs() <= 1e-9 * (1.0 + p.abs()))
+            };
+            if !(same(&from_ba.b, &from_zp.b) && same(&from_ba.a, &from_zp.a)) {
+                return Err("gives both b/a and zeros/poles, and they are different NTFs: give one form (or the ntf output unchanged)".into());
+            }
+            return Ok(from_ba);
+        }
         let numbers = |key: &str| -> Result<Vec<f64>, String> {
             let arr = obj
                 .get(key)
@@ -120,7 +148,7 @@ impl Ntf {
                 })
                 .collect()
         };
-        if obj.contains_key("b") || obj.contains_key("a") {
+        if ba {
             return Ntf::from_ba(&numbers("b")?, &numbers("a")?);
         }
         if obj.contains_key("zeros") || obj.contains_key("poles") {
@@ -205,6 +233,7 @@ mod tests {
     fn custom_ba_round_trips_through_json() {
         let ntf = Ntf::parse_custom(r#"{"b":[1,-2,1],"a":[1,-1,0.5]}"#).unwrap();
         assert_eq!(ntf.b, vec![1.0, -2.0, 1.0]);
+        // The ntf output carries both forms, which agree.
         let again = Ntf::parse_custom(&ntf.to_json()).unwrap();
         assert_eq!(again.b, ntf.b);
         assert_eq!(again.a, ntf.a);
@@ -229,7 +258,19 @@ mod tests {
             (r#"{"b":[1,"x"],"a":[1]}"#, "only numbers"),
             (r#"{"zeros":[[1,0.1]],"poles":[[0,0]]}"#, "no conjugate"),
             (r#"{"zeros":[[1,0]],"poles":[]}"#, "as many"),
-            (r#"{"c":1}"#, "needs either"),
+            (r#"{"c":1}"#, "unknown key \"c\""),
+            (r#"{}"#, "needs either"),
+            (r#"{"b":[1],"a":[1],"c":[]}"#, "unknown key \"c\""),
+            (
+                r#"{"b":[1,-1],"a":[1],"zeros":[[0.5,0]],"poles":[[0,0]]}"#,
+                "different NTFs",
+            ),
+            (
+                r#"{"b":[1,-1],"a":[1],"poles":[[0,0]]}"#,
+                "\"zeros\" must be an array",
+            ),
+            (r#"{"b":[1,true],"a":[1]}"#, "only numbers"),
+            (r#"{"zeros":[[1,"0"]],"poles":[[0,0]]}"#, "[re, im] pairs"),
         ] {
             let err = Ntf::parse_custom(json).unwrap_err();
             assert!(err.contains(reason), "{json}: {err}");
