@@ -232,7 +232,7 @@ fn truncated_corrupted_and_foreign_buffers_are_refused() {
             &log,
             ERROR,
             &format!(
-                "{}: FMUstate is NULL or not a state of this FMU",
+                "{}: FMUstate is NULL or not a live state of this instance",
                 v.name("fmi2SetFMUstate")
             )
         ));

@@ -4,7 +4,7 @@
 //! initialization mode after a change of the method's own parameter, they carry the change.
 
 use fmi_export::VarType;
-use fmi_import::{Instance, Library, OK};
+use fmi_import::{Instance, Library, ERROR, OK};
 use fmu_modulator::fmu::{ntfdesign, vr, GUID, VARIABLES};
 
 const H: f64 = 1e-5;
@@ -150,7 +150,16 @@ fn a_state_saved_in_initialization_mode_carries_a_change_of_the_methods_paramete
         let saved = a.get_state().unwrap();
         let (b, _) = lib.instantiate("b", GUID, false);
         let b = b.unwrap();
-        assert_eq!(b.set_state(&saved), OK);
+        // An in-memory state belongs to the instance that made it: another instance refuses
+        // it, and takes it through the serialized bytes.
+        assert_eq!(
+            b.set_state(&saved),
+            ERROR,
+            "{c:?}: a state of another instance"
+        );
+        let moved = b.deserialize(&a.serialize(&saved).unwrap()).unwrap();
+        assert_eq!(b.set_state(&moved), OK);
+        assert_eq!(b.free_state(moved), OK);
         assert_eq!((a.exit_init(), b.exit_init()), (OK, OK), "{c:?}");
         let ntf = a.get_string(&[vr::NTF]).unwrap();
         assert_ne!(ntf, before, "{c:?}: the change re-designs");
