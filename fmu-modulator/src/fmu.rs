@@ -161,6 +161,15 @@ impl DeltaSigmaModulator {
         2.0 * self.v_full_scale / (self.levels - 1) as f64
     }
 
+    /// `design_slip` in its domain (0, 1] whatever `ntf_design` (the description can state
+    /// only the upper bound; a slip ≤ 0 is no motor's, even where the design does not read it).
+    fn check_design_slip(&self) -> Result<(), String> {
+        check_slip(
+            "design_slip",
+            self.design.get_real(vr::DESIGN_SLIP).unwrap_or(f64::NAN),
+        )
+    }
+
     /// Linear-model prediction of the motor current SNR: (noise_gain, predicted_snr_db) of
     /// `ntf` at the evaluation point.
     #[allow(clippy::neg_cmp_op_on_partial_ord)] // the negated tests also refuse NaN
@@ -353,6 +362,7 @@ impl CoSimModel for DeltaSigmaModulator {
                 self.levels
             ));
         }
+        self.check_design_slip()?;
         // The design is the expensive part: redo it only when its inputs changed.
         let inputs = self.design.inputs()?;
         let (ntf, peak) = match &self.ntf {
@@ -400,6 +410,7 @@ impl CoSimModel for DeltaSigmaModulator {
     /// the next tick with the error memory of the old one. Nothing changes unless the new
     /// design succeeds.
     fn tune(&mut self, ctx: &Context) -> Result<(), String> {
+        self.check_design_slip()?;
         let Some((designed, _)) = &self.ntf else {
             return Err("not initialized".into());
         };

@@ -2,7 +2,7 @@
 //! the next tick, the error memory carries over, calculated parameters follow, a failed
 //! re-design leaves everything as it was, and FMU states across a re-design are exact.
 
-use fmi_import::{Instance, Library, ERROR, OK};
+use fmi_import::{Instance, Library, ERROR, OK, WARNING};
 use fmu_modulator::design::Ntf;
 use fmu_modulator::fmu::{ntfdesign, vr, GUID};
 use fmu_modulator::modulator::Modulator;
@@ -63,11 +63,12 @@ fn a_redesign_between_steps_takes_over_with_the_error_memory() {
     for r in [vr::NTF_PEAK_GAIN, vr::NOISE_GAIN, vr::PREDICTED_SNR_DB] {
         assert_eq!(m.real(r), fresh.real(r), "calculated parameter {r}");
     }
-    assert!(log
-        .lock()
-        .unwrap()
-        .iter()
-        .any(|e| e.message.contains("re-designed in") && e.message.contains(" ms")));
+    assert!(log.lock().unwrap().iter().any(|e| e
+        .message
+        .starts_with("NTF re-designed (motor_fir: fir_order ")
+        && e.message
+            .contains(", design_slip 0.6, fir_band_zero false) in ")
+        && e.message.contains(" ms, in force from tick 5000")));
     let after = run(&m, 5000, 20_000);
     // The same as the error-feedback loop switched to the new NTF at tick 5000.
     let expected: Vec<f64> = (0..20_000u64)
@@ -134,12 +135,49 @@ fn a_failed_redesign_leaves_the_old_ntf_in_force() {
 #[test]
 fn design_slip_does_not_touch_a_delsig_ntf() {
     let lib = library();
-    let (m, _) = lib.instantiate("dsm", GUID, false);
+    let (m, log) = lib.instantiate("dsm", GUID, false);
     let m = m.unwrap();
     m.initialize();
+    let (twin, _) = lib.instantiate("twin", GUID, false);
+    let twin = twin.unwrap();
+    twin.initialize();
     let ntf = m.get_string(&[vr::NTF]).unwrap();
     run(&m, 0, 100);
+    run(&twin, 0, 100);
+    // A new value has no effect on a delsig NTF: fmi2Warning naming design_slip.
+    assert_eq!(m.set_real(&[vr::DESIGN_SLIP], &[0.6]), WARNING);
+    let warnings: Vec<String> = log
+        .lock()
+        .unwrap()
+        .iter()
+        .filter(|e| e.status == WARNING)
+        .map(|e| e.message.clone())
+        .collect();
+    assert_eq!(
+        warnings,
+        ["design_slip: set to 0.6 between steps, but ntf_design = delsig does not use it: no effect, the NTF in force stays"]
+    );
+    assert_eq!(m.real(vr::DESIGN_SLIP), 0.6, "the value is taken");
+    // The same value again is no change: OK, no second warning.
     assert_eq!(m.set_real(&[vr::DESIGN_SLIP], &[0.6]), OK);
+    assert_eq!(
+        log.lock()
+            .unwrap()
+            .iter()
+            .filter(|e| e.status == WARNING)
+            .count(),
+        1
+    );
+    // Outside its domain it is refused here too (a slip ≤ 0 is no motor's), the value kept.
+    for bad in [0.0, -0.2, 1.5] {
+        assert_eq!(m.set_real(&[vr::DESIGN_SLIP], &[bad]), ERROR, "{bad}");
+        assert_eq!(m.real(vr::DESIGN_SLIP), 0.6);
+    }
+    assert!(log
+        .lock()
+        .unwrap()
+        .iter()
+        .any(|e| e.status == ERROR && e.message.contains("design_slip: must be in (0, 1], got 0")));
     assert_eq!(m.get_string(&[vr::NTF]).unwrap(), ntf);
-    run(&m, 100, 200);
+    assert_eq!(run(&m, 100, 200), run(&twin, 100, 200));
 }
