@@ -22,6 +22,9 @@ struct Model {
     state: State,
     time: f64,
     start: f64,
+    /// The stopTime declared at fmi2SetupExperiment, if any: no step may end after it. Not
+    /// part of an FMU state (fmi2SetFMUstate keeps the instance's).
+    stop: Option<f64>,
     /// The result of `calculate` for the current parameter values, once observed.
     calculation_ok: Option<bool>,
     /// Whether logStatusError is enabled (errors must then be logged).
@@ -34,15 +37,19 @@ impl Model {
             state: State::Instantiated,
             time: 0.0,
             start: 0.0,
+            stop: None,
             calculation_ok: None,
             errors_logged: true,
         }
     }
 }
 
-/// An FMU state handle held by the test, and the model of the instance it was taken from.
+/// An FMU state handle held by the test, the slot whose instance made it (a state belongs to
+/// that instance: others refuse it, and it is freed with it), and the model of the instance
+/// it was taken from.
 struct Saved {
     kind: Kind,
+    owner: usize,
     ptr: *mut c_void,
     model: Model,
 }
@@ -295,6 +302,8 @@ impl<'a> Fuzzer<'a> {
                 // Free the instance (and re-instantiate at its next turn).
                 self.record(i, format!("{kind:?}[{i}] fmi2FreeInstance"));
                 self.slots[i].inst = None;
+                // Its states are freed with it.
+                self.saved.retain(|s| s.owner != i);
                 return;
             }
             _ => self.bad_instantiate(i),
@@ -442,6 +451,14 @@ impl<'a> Fuzzer<'a> {
             })
             .collect();
         let null_case = self.rng.below(100);
+        // design_slip in force before the call (the modulator's tunable parameter).
+        let previous_slip = (kind == Kind::Modulator && m.state == State::StepComplete)
+            .then(|| {
+                self.inst(i)
+                    .get_real(&[fmu_modulator::fmu::vr::DESIGN_SLIP])
+            })
+            .and_then(|x| x.ok())
+            .map(|x| x[0]);
         let c = self.inst(i).c;
         let f = self.funcs(i);
         // SAFETY: live instance; arrays of n elements or NULL (which the FMU must refuse).
@@ -467,6 +484,9 @@ impl<'a> Fuzzer<'a> {
                 None => ERROR,
                 Some(vars) if vars.iter().any(|v| !settable(v, m.state)) => ERROR,
                 Some(_) if values.iter().any(|x| !x.is_finite()) => ERROR,
+                Some(_) if kind == Kind::Modulator && m.state == State::StepComplete => {
+                    return self.tune_modulator(i, name, s, &vrs, &values, previous_slip);
+                }
                 Some(vars) => {
                     let next = if vars.iter().any(|v| v.causality == Causality::Parameter) {
                         Model {
@@ -481,6 +501,63 @@ impl<'a> Fuzzer<'a> {
             }
         };
         (name, s, vec![expected], None)
+    }
+
+    /// fmi2SetReal of the modulator between steps (inputs and the tunable `design_slip`,
+    /// all finite): `design_slip` outside its domain (0, 1] is refused; a new value in a
+    /// design that does not use it (delsig, custom) warns that it has no effect; the FIR
+    /// design re-designs (OK, or an error that keeps the previous values).
+    fn tune_modulator(
+        &mut self,
+        i: usize,
+        name: String,
+        s: i32,
+        vrs: &[u32],
+        values: &[f64],
+        previous_slip: Option<f64>,
+    ) -> (String, i32, Vec<i32>, Option<Model>) {
+        use fmu_modulator::fmu::{ntfdesign, vr};
+        let m = self.slots[i].model;
+        // The last value written to design_slip is the one in force.
+        let Some(slip) = vrs
+            .iter()
+            .zip(values)
+            .rev()
+            .find(|(&r, _)| r == vr::DESIGN_SLIP)
+            .map(|(_, &x)| x)
+        else {
+            return (name, s, vec![OK], Some(m));
+        };
+        if !(slip > 0.0 && slip <= 1.0) {
+            let in_force = self.inst(i).get_real(&[vr::DESIGN_SLIP]);
+            assert_ne!(
+                in_force,
+                Ok(vec![slip]),
+                "{name}: a refused value stays out"
+            );
+            return (
+                format!("{name} (design_slip out of domain)"),
+                s,
+                vec![ERROR],
+                None,
+            );
+        }
+        let design = self.inst(i).get_integer(&[vr::NTF_DESIGN]).unwrap()[0];
+        if design == ntfdesign::MOTOR_FIR {
+            return (format!("{name} (re-design)"), s, vec![OK, ERROR], None);
+        }
+        // Only a new value warns; the value in force again is no change.
+        let expected = if Some(slip) == previous_slip {
+            OK
+        } else {
+            WARNING
+        };
+        (
+            format!("{name} (design_slip unused)"),
+            s,
+            vec![expected],
+            Some(m),
+        )
     }
 
     fn set_other(&mut self, i: usize) -> (String, i32, Vec<i32>, Option<Model>) {
@@ -666,6 +743,12 @@ impl<'a> Fuzzer<'a> {
         if m.state != State::StepComplete || !(h > 0.0 && h.is_finite()) || !t_ok {
             return (name, s, vec![ERROR], None);
         }
+        if m.stop
+            .is_some_and(|stop| t + h > stop + 1e-9 * stop.abs().max(1.0))
+        {
+            // Past the declared stopTime: refused, the instance unchanged and usable.
+            return (format!("{name} (past stopTime)"), s, vec![ERROR], None);
+        }
         if s == ERROR && kind == Kind::Motor {
             // A model failure (the motor state became non-finite, e.g. for extreme parameters
             // and inputs): it must say so and go to the Error state.
@@ -725,6 +808,7 @@ impl<'a> Fuzzer<'a> {
             ok.then_some(Model {
                 start,
                 time: start,
+                stop: stop_defined.then_some(stop),
                 ..m
             }),
         )
@@ -803,11 +887,11 @@ impl<'a> Fuzzer<'a> {
         let c = self.inst(i).c;
         let f = self.funcs(i);
         let mine: Vec<usize> = (0..self.saved.len())
-            .filter(|&k| self.saved[k].kind == kind)
+            .filter(|&k| self.saved[k].owner == i)
             .collect();
         match self.rng.below(8) {
             0 | 1 => {
-                // fmi2GetFMUstate: a new state, or over one of this FMU's.
+                // fmi2GetFMUstate: a new state, or over one of this instance's.
                 let mut p: *mut c_void = null_mut();
                 let reuse = !mine.is_empty() && self.rng.chance(0.3);
                 let k = if reuse {
@@ -818,7 +902,7 @@ impl<'a> Fuzzer<'a> {
                 if reuse {
                     p = self.saved[k].ptr;
                 }
-                // SAFETY: live instance; p NULL or a live state of this FMU.
+                // SAFETY: live instance; p NULL or a live state of this instance.
                 let s = unsafe { (f.get_fmu_state)(c, &mut p) };
                 if s == OK {
                     if reuse {
@@ -827,6 +911,7 @@ impl<'a> Fuzzer<'a> {
                     } else {
                         self.saved.push(Saved {
                             kind,
+                            owner: i,
                             ptr: p,
                             model: m,
                         });
@@ -840,20 +925,34 @@ impl<'a> Fuzzer<'a> {
                 )
             }
             2 | 3 => {
-                // fmi2SetFMUstate from any saved state, of this FMU or the other.
+                // fmi2SetFMUstate from any saved state: of this instance, of another instance
+                // of this FMU, or of the other FMU (the last two are refused).
                 if self.saved.is_empty() {
                     // SAFETY: live instance; NULL state (refused).
                     let s = unsafe { (f.set_fmu_state)(c, null_mut()) };
                     return ("fmi2SetFMUstate NULL".into(), s, vec![ERROR], None);
                 }
                 let k = self.rng.below(self.saved.len());
-                let (sk, sp, sm) = (self.saved[k].kind, self.saved[k].ptr, self.saved[k].model);
-                // SAFETY: live instance; a live state (of this FMU or the other, whose
-                // envelope names another GUID and is refused).
+                let (sk, so, sp, sm) = (
+                    self.saved[k].kind,
+                    self.saved[k].owner,
+                    self.saved[k].ptr,
+                    self.saved[k].model,
+                );
+                // SAFETY: live instance; a live state (of this instance, or of another one,
+                // which is not in this instance's registry and is refused unread).
                 let s = unsafe { (f.set_fmu_state)(c, sp) };
                 if sk != kind {
                     return (
                         format!("fmi2SetFMUstate (from the {sk:?})"),
+                        s,
+                        vec![ERROR],
+                        None,
+                    );
+                }
+                if so != i {
+                    return (
+                        "fmi2SetFMUstate (from another instance)".into(),
                         s,
                         vec![ERROR],
                         None,
@@ -865,12 +964,13 @@ impl<'a> Fuzzer<'a> {
                     vec![OK],
                     Some(Model {
                         errors_logged: m.errors_logged,
+                        stop: m.stop,
                         ..sm
                     }),
                 )
             }
             4 => {
-                // fmi2FreeFMUstate of one of this FMU's states.
+                // fmi2FreeFMUstate of one of this instance's states.
                 if mine.is_empty() {
                     let mut p: *mut c_void = null_mut();
                     // SAFETY: live instance; *p NULL (a no-op).
@@ -879,7 +979,7 @@ impl<'a> Fuzzer<'a> {
                 }
                 let k = *self.rng.pick(&mine);
                 let mut p = self.saved[k].ptr;
-                // SAFETY: live instance; a live state of this FMU, freed once.
+                // SAFETY: live instance; a live state of this instance, freed once.
                 let s = unsafe { (f.free_fmu_state)(c, &mut p) };
                 if s == OK {
                     assert!(p.is_null());
@@ -888,7 +988,7 @@ impl<'a> Fuzzer<'a> {
                 ("fmi2FreeFMUstate".into(), s, vec![OK], None)
             }
             5 => {
-                // Serialize one of this FMU's states.
+                // Serialize one of this instance's states.
                 if mine.is_empty() {
                     let mut n = 0usize;
                     // SAFETY: live instance; NULL state (refused).
@@ -968,6 +1068,7 @@ impl<'a> Fuzzer<'a> {
                 if s == OK {
                     self.saved.push(Saved {
                         kind,
+                        owner: i,
                         ptr: p,
                         model: bm,
                     });
@@ -1092,17 +1193,12 @@ fn random_call_sequences_agree_with_the_state_machine() {
         fz.step(i);
     }
     let elapsed = t0.elapsed();
-    // Free the remaining states through an instance of their FMU.
-    for i in 0..fz.slots.len() {
-        if fz.slots[i].inst.is_none() {
-            fz.instantiate(i);
-        }
-    }
+    // Free the remaining states through the instance that made them (a freed instance's
+    // states were dropped from `saved` with it).
     for s in std::mem::take(&mut fz.saved) {
-        let slot = fz.slots.iter().find(|sl| sl.kind == s.kind).unwrap();
-        let inst = &slot.inst.as_ref().unwrap().0;
+        let inst = &fz.slots[s.owner].inst.as_ref().unwrap().0;
         let mut p = s.ptr;
-        // SAFETY: a live state of this FMU, freed once.
+        // SAFETY: a live state of this instance, freed once.
         assert_eq!(unsafe { (inst.f().free_fmu_state)(inst.c, &mut p) }, OK);
     }
     println!(
