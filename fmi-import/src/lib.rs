@@ -290,7 +290,8 @@ impl Instance<'_> {
         // SAFETY: live instance.
         unsafe { (self.lib.f.exit_initialization_mode)(self.c) }
     }
-    /// setup(0), enter and exit initialization mode; panics with the status if any fails.
+    /// setup(0), enter and exit initialization mode; panics with the status if any does not
+    /// return OK (a warning too: a test that expects one makes the three calls itself).
     pub fn initialize(&self) {
         assert_eq!(self.setup(0.0), OK);
         assert_eq!(self.enter_init(), OK);

@@ -385,7 +385,10 @@ fn an_unstable_steady_state_is_started_with_a_warning() {
     for (r, x) in p {
         assert_eq!(inst.set_real(&[r], &[x]), OK);
     }
-    inst.initialize();
+    assert_eq!(inst.setup(0.0), OK);
+    assert_eq!(inst.enter_init(), OK);
+    // The warning reaches the master as the status of fmi2ExitInitializationMode.
+    assert_eq!(inst.exit_init(), WARNING);
     let log = log.lock().unwrap();
     assert!(
         log.iter()
