@@ -226,20 +226,37 @@ fn set_debug_logging_categories_are_honoured() {
             "errors must still be on: {:?}",
             messages(&log)
         );
-        // loggingOn = true at instantiation: everything from the start.
+        // loggingOn = true at instantiation: every category from the start except the
+        // per-call trace logCalls, which is on only once fmi2SetDebugLogging names it (or
+        // names no category), so that loggingOn does not flood the log with every call.
         let (inst2, log2) = lib.instantiate("verbose", kind.guid(), true);
         let inst2 = inst2.unwrap();
+        inst2.initialize();
         assert!(
-            logged(
-                &log2,
-                OK,
-                &format!("{}: verbose", v.name("fmi2Instantiate"))
-            ),
-            "{:?}",
+            count(&log2, "logInfo") >= 1,
+            "logInfo is on under loggingOn: {:?}",
             messages(&log2)
         );
+        assert_eq!(
+            count(&log2, "logCalls"),
+            0,
+            "loggingOn alone traces no call: {:?}",
+            messages(&log2)
+        );
+        assert_eq!(inst2.set_debug_logging(true, &["logCalls"]), OK);
+        assert_eq!(inst2.terminate(), OK);
+        let terminate_call = v.name("fmi2Terminate");
+        assert!(
+            log2.lock()
+                .unwrap()
+                .iter()
+                .any(|e| e.category == "logCalls" && e.status == OK && e.message == terminate_call),
+            "logCalls named: the trace is on: {:?}",
+            messages(&log2)
+        );
+        assert_eq!(inst2.reset(), OK);
+        assert_eq!(inst2.set_debug_logging(true, &[]), OK);
         inst2.initialize();
-        assert!(count(&log2, "logInfo") >= 1);
         assert!(log2.lock().unwrap().iter().all(|e| e.status != ERROR));
         // Errors are reported with status fmi2Error in category logStatusError.
         assert_eq!(inst2.enter_init(), ERROR);

@@ -1503,8 +1503,9 @@ fn step_sizes_that_are_not_positive_are_refused() {
                     &log,
                     ERROR,
                     &format!(
-                        "{}: communicationStepSize must be finite and > 0, got {h}",
-                        v.name("fmi2DoStep")
+                        "{}: communicationStepSize must be finite and > 0, got {}",
+                        v.name("fmi2DoStep"),
+                        fmi_export::num(h)
                     )
                 ),
                 "{:?}",
@@ -1542,7 +1543,7 @@ fn a_communication_point_that_does_not_continue_the_last_step_is_refused() {
         ] {
             assert_eq!(inst.do_step(bad, h), ERROR, "{kind:?} t = {bad}");
             assert!(
-                logged(&log, ERROR, &format!("{}: currentCommunicationPoint {bad} does not continue the last step, which ended at {t}", v.name("fmi2DoStep"))),
+                logged(&log, ERROR, &format!("{}: currentCommunicationPoint {} does not continue the last step, which ended at {}", v.name("fmi2DoStep"), fmi_export::num(bad), fmi_export::num(t))),
                 "{:?}",
                 messages(&log)
             );
@@ -1745,12 +1746,19 @@ fn null_arrays_with_n_above_zero_are_refused() {
             let cats = [c"logStatusError".as_ptr(), c"logStatusWarning".as_ptr()];
             assert_eq!((f.set_debug_logging)(c, 1, 2, cats.as_ptr()), OK); // … errors back on
         }
-        assert!(logged(&log, ERROR, "fmi2GetReal: NULL array"));
-        assert!(logged(
-            &log,
-            ERROR,
-            "fmi2SetString: a value is NULL or not UTF-8"
-        ));
+        // Each message names the missing array, or the bad string and its variable.
+        let input = kind.variables().iter().find(|v| v.vr == vr).unwrap().name;
+        for what in [
+            "fmi2GetReal: valueReferences is NULL".to_string(),
+            "fmi2GetReal: values is NULL".to_string(),
+            "fmi2SetBoolean: valueReferences is NULL".to_string(),
+            "fmi2SetString: values is NULL".to_string(),
+            format!("fmi2SetString: values[0] (for {input}, value reference {vr}) is NULL"),
+            "fmi2SetDebugLogging: categories is NULL".to_string(),
+            "fmi2SetDebugLogging: categories[0] is NULL".to_string(),
+        ] {
+            assert!(logged(&log, ERROR, &what), "{what}: {:?}", messages(&log));
+        }
         assert_eq!(continuation(kind, &inst, State::StepComplete), expected);
     }
 }
@@ -1770,55 +1778,55 @@ fn fmi3_null_arrays_and_wrong_value_counts_are_refused() {
         let two = [vr, vr];
         let (mut r, mut i, b, mut p) = (0.0f64, 0i32, 0u8, null::<c_char>());
         let null_cat = [null::<c_char>()];
+        let input = kind.variables().iter().find(|v| v.vr == vr).unwrap().name;
+        let bad_string =
+            format!("fmi3SetString: values[0] (for {input}, value reference {vr}) is NULL");
         // SAFETY: live instance; every pointer is valid or NULL, arrays hold what is passed.
         unsafe {
             let cases: [(&str, c_int); 16] = [
                 (
-                    "fmi3GetFloat64: NULL array",
+                    "fmi3GetFloat64: valueReferences is NULL",
                     (f.get_float64)(c, null(), 1, &mut r, 1),
                 ),
                 (
-                    "fmi3GetFloat64: NULL array",
+                    "fmi3GetFloat64: values is NULL",
                     (f.get_float64)(c, &vr, 1, null_mut(), 1),
                 ),
                 (
-                    "fmi3GetInt32: NULL array",
+                    "fmi3GetInt32: valueReferences is NULL",
                     (f.get_int32)(c, null(), 1, &mut i, 1),
                 ),
                 (
-                    "fmi3GetBoolean: NULL array",
+                    "fmi3GetBoolean: values is NULL",
                     (f.get_boolean)(c, &vr, 1, null_mut(), 1),
                 ),
                 (
-                    "fmi3GetString: NULL array",
+                    "fmi3GetString: valueReferences is NULL",
                     (f.get_string)(c, null(), 1, &mut p, 1),
                 ),
                 (
-                    "fmi3SetFloat64: NULL array",
+                    "fmi3SetFloat64: values is NULL",
                     (f.set_float64)(c, &vr, 1, null(), 1),
                 ),
                 (
-                    "fmi3SetInt32: NULL array",
+                    "fmi3SetInt32: values is NULL",
                     (f.set_int32)(c, &vr, 1, null(), 1),
                 ),
                 (
-                    "fmi3SetBoolean: NULL array",
+                    "fmi3SetBoolean: valueReferences is NULL",
                     (f.set_boolean)(c, null(), 1, &b, 1),
                 ),
                 (
-                    "fmi3SetString: NULL array",
+                    "fmi3SetString: values is NULL",
                     (f.set_string)(c, &vr, 1, null(), 1),
                 ),
-                (
-                    "fmi3SetString: a value is NULL or not UTF-8",
-                    (f.set_string)(c, &vr, 1, &null::<c_char>(), 1),
-                ),
+                (&bad_string, (f.set_string)(c, &vr, 1, &null::<c_char>(), 1)),
                 (
                     "fmi3SetDebugLogging: categories is NULL",
                     (f.set_debug_logging)(c, 1, 1, null()),
                 ),
                 (
-                    "fmi3SetDebugLogging: a category is NULL or not UTF-8",
+                    "fmi3SetDebugLogging: categories[0] is NULL",
                     (f.set_debug_logging)(c, 1, 1, null_cat.as_ptr()),
                 ),
                 // Scalar variables only: nValues must equal nValueReferences.
