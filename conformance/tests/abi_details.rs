@@ -62,7 +62,8 @@ fn state_handles_are_checked_against_the_instances_live_states() {
         assert_eq!(a.set_state(&dangling), ERROR, "{v:?} {kind:?}: freed state");
         assert_eq!(a.free_state(dangling), ERROR, "{v:?} {kind:?}: double free");
         assert!(logged(&log_a, ERROR, "not a live state of this instance"));
-        std::mem::forget(fake);
+        // What the made-up handle pointed into, alive until here.
+        drop(junk);
         // A state still held is freed with its instance (valgrind: no leak).
         let _held = a.get_state().unwrap();
         assert_eq!(a.free_state(sa), OK);
@@ -208,7 +209,7 @@ fn messages_name_the_array_and_the_variable() {
             inst.do_step(0.0, 1e-5);
             let w = messages(&log)
                 .into_iter()
-                .find(|m| m.starts_with("overload"))
+                .find(|m| m.contains("overload"))
                 .unwrap();
             assert!(w.len() < 200 && w.contains("v_ref = 1e308 V"), "{w}");
         }

@@ -547,7 +547,7 @@ impl Rng {
     }
     /// Inside the domain [lo, hi] (log-uniform) nine times in ten, else just outside it.
     fn around(&mut self, lo: f64, hi: f64, outside: &[f64]) -> f64 {
-        if self.next() % 10 == 0 {
+        if self.next().is_multiple_of(10) {
             self.pick(outside)
         } else {
             self.uniform(lo.ln(), hi.ln()).exp()
@@ -582,7 +582,7 @@ fn random_parameter_vectors_give_designs_within_h_inf_or_name_a_parameter() {
     const N: usize = 400;
     for case in 0..N {
         let design = rng.pick(&[ntfdesign::DELSIG, ntfdesign::MOTOR_FIR]);
-        let order = if rng.next() % 5 == 0 {
+        let order = if rng.next().is_multiple_of(5) {
             rng.pick(&[0, 9, -1])
         } else {
             1 + (rng.next() % 8) as i32

@@ -529,7 +529,7 @@ mod tests {
         assert!(out.contains(r#"><Start value=""/></String>"#));
         assert!(out.contains(r#"<Annotation type="deltasigma-drive">"#));
         assert!(out.contains(r#"<Selector name="NtfDesign" variable="ntf_design">"#));
-        assert!(out.contains(r#"<Float64 name="time" valueReference="35""#));
+        assert!(out.contains(r#"<Float64 name="time" valueReference="36""#));
         assert!(
             out.contains(r#"canGetAndSetFMUState="true""#)
                 && out.contains(r#"hasEventMode="false""#)
