@@ -30,10 +30,10 @@
   </UnitDefinitions>
 
   <LogCategories>
-    <Category name="logStatusWarning" description="Warnings, overload"/>
-    <Category name="logStatusError" description="Errors: bad parameters, infeasible designs, illegal calls"/>
-    <Category name="logInfo" description="NTF design and re-design details (on with loggingOn)"/>
-    <Category name="logCalls" description="Every fmi2 function call, one line each (off unless named in fmi2SetDebugLogging, or all categories are enabled with nCategories = 0)"/>
+    <Category name="logStatusWarning" description="Warnings: the overload (once), a delsig design above h_inf (with its peak gain), design_slip set between steps where the design does not use it"/>
+    <Category name="logStatusError" description="Errors, each naming the variable: parameters outside their domain, infeasible designs, refused steps, illegal calls and arguments"/>
+    <Category name="logInfo" description="The NTF designed at initialization (coefficients, peak gain, noise gain, predicted SNR) and each re-design (method, design time, the tick it takes over)"/>
+    <Category name="logCalls" description="Every FMI function call with its arguments, one line each (off under loggingOn alone: on only once fmi2SetDebugLogging/fmi3SetDebugLogging names it, or names no category)"/>
   </LogCategories>
 
   <DefaultExperiment startTime="0" stopTime="0.1" stepSize="1e-5"/>

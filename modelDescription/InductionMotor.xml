@@ -33,10 +33,10 @@
   </UnitDefinitions>
 
   <LogCategories>
-    <Category name="logStatusWarning" description="Warnings"/>
-    <Category name="logStatusError" description="Errors: bad parameters, illegal calls"/>
-    <Category name="logInfo" description="Initialization and design details"/>
-    <Category name="logCalls" description="Every fmi2 function call"/>
+    <Category name="logStatusWarning" description="Warnings: a steady start that is not asymptotically stable"/>
+    <Category name="logStatusError" description="Errors, each naming the variable: parameters outside their domain, refused steps, illegal calls and arguments"/>
+    <Category name="logInfo" description="Initialization details: the model and the start state"/>
+    <Category name="logCalls" description="Every FMI function call with its arguments, one line each (off under loggingOn alone: on only once fmi2SetDebugLogging/fmi3SetDebugLogging names it, or names no category)"/>
   </LogCategories>
 
   <DefaultExperiment startTime="0" stopTime="1" stepSize="1e-4"/>

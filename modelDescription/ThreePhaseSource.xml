@@ -29,9 +29,9 @@
 
   <LogCategories>
     <Category name="logStatusWarning" description="Warnings"/>
-    <Category name="logStatusError" description="Errors: bad parameters, illegal calls"/>
+    <Category name="logStatusError" description="Errors, each naming the variable: parameters outside their domain, illegal calls and arguments"/>
     <Category name="logInfo" description="Initialization details"/>
-    <Category name="logCalls" description="Every fmi2 function call"/>
+    <Category name="logCalls" description="Every FMI function call with its arguments, one line each (off under loggingOn alone: on only once fmi2SetDebugLogging/fmi3SetDebugLogging names it, or names no category)"/>
   </LogCategories>
 
   <DefaultExperiment startTime="0" stopTime="0.1" stepSize="1e-4"/>

@@ -97,7 +97,9 @@ pub fn index_html_for(
         let t = type_name(version, v.var_type);
         let ty = match (&v.min, &v.max) {
             (Some(lo), Some(hi)) => format!("{t} {lo}..{hi}"),
-            _ => t.to_string(),
+            (Some(lo), None) => format!("{t} ≥ {lo}"),
+            (None, Some(hi)) => format!("{t} ≤ {hi}"),
+            (None, None) => t.to_string(),
         };
         rows.push_str(&format!(
             "<tr><td><code>{}</code></td><td>{}</td><td>{}</td><td>{}</td><td>{}</td><td>{}</td><td>{}</td><td>{}</td></tr>\n",
@@ -111,6 +113,27 @@ pub fn index_html_for(
             escape(&v.description)
         ));
     }
+    let set_debug_logging = match version {
+        FmiVersion::Fmi2 => "fmi2SetDebugLogging",
+        FmiVersion::Fmi3 => "fmi3SetDebugLogging",
+    };
+    let mut categories = format!(
+        "<h2>Log categories</h2>\n<p>Warnings and errors are logged from the start. \
+<code>loggingOn = true</code> at instantiation (fmpy: <code>debug_logging=True</code>) turns on \
+every other category except the per-call trace <code>logCalls</code>, which is on only once \
+<code>{set_debug_logging}</code> names it, or names no category (all of them). The FMI standard \
+leaves which categories <code>loggingOn</code> enables to the FMU; a line for every call (one a \
+step) would bury the design and warning messages. <code>{set_debug_logging}</code> with \
+categories enables exactly those.</p>\n<table><tr><th>category</th><th>shows</th></tr>\n"
+    );
+    for (name, d) in md.log_categories.iter().zip(&md.log_category_descriptions) {
+        categories.push_str(&format!(
+            "<tr><td><code>{}</code></td><td>{}</td></tr>\n",
+            escape(name),
+            escape(d)
+        ));
+    }
+    categories.push_str("</table>\n");
     let int = type_name(version, VarType::Integer);
     let mut enums = String::new();
     for sel in md.selectors.values() {
@@ -137,9 +160,68 @@ pub fn index_html_for(
     format!(
         "<!DOCTYPE html>\n<html><head><meta charset=\"utf-8\"><title>{name}</title>\n\
 <style>body{{font-family:sans-serif;max-width:60em;margin:2em auto}}table{{border-collapse:collapse}}td,th{{border:1px solid #999;padding:2px 6px}}</style></head>\n\
-<body><h1>{name}</h1><p>{desc}</p>\n<p>{standard}</p>\n{usage}{fragment}\n\
+<body><h1>{name}</h1><p>{desc}</p>\n<p>{standard}</p>\n{usage}{fragment}\n{categories}\
 <h2>Variables</h2>\n<table><tr><th>name</th><th>vr</th><th>type</th><th>causality</th><th>variability</th><th>start</th><th>unit</th><th>description</th></tr>\n{rows}</table>\n{enums}</body></html>\n",
         name = escape(&md.model_name),
         desc = escape(&md.description),
     )
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    fn page(version: FmiVersion) -> String {
+        let xml = std::fs::read_to_string(concat!(
+            env!("CARGO_MANIFEST_DIR"),
+            "/../modelDescription/DeltaSigmaModulator.xml"
+        ))
+        .unwrap();
+        let md = crate::parse(&xml).unwrap();
+        index_html_for(version, &md, &xml, "")
+    }
+
+    #[test]
+    fn the_variable_table_shows_each_stated_bound() {
+        for (v, int, real) in [
+            (FmiVersion::Fmi2, "Integer", "Real"),
+            (FmiVersion::Fmi3, "Int32", "Float64"),
+        ] {
+            let html = page(v);
+            // min and max: a range; max only: ≤; min only: ≥.
+            let row = |name: &str| {
+                let start = html.find(&format!("<tr><td><code>{name}</code>")).unwrap();
+                html[start..].lines().next().unwrap().to_string()
+            };
+            for (name, ty) in [
+                ("order", format!("{int} 1..8")),
+                ("fs", format!("{real} ≤ 1e10")),
+                ("eval_frequency", format!("{real} ≥ 0")),
+                ("v_ref", real.to_string()),
+            ] {
+                let r = row(name);
+                assert!(r.contains(&format!("<td>{ty}</td>")), "{r}");
+            }
+        }
+    }
+
+    #[test]
+    fn the_log_categories_are_listed_with_what_each_shows() {
+        for v in [FmiVersion::Fmi2, FmiVersion::Fmi3] {
+            let html = page(v);
+            assert!(html.contains("<h2>Log categories</h2>"));
+            for c in ["logStatusWarning", "logStatusError", "logInfo", "logCalls"] {
+                assert!(
+                    html.contains(&format!("<tr><td><code>{c}</code></td><td>")),
+                    "{v:?} {c}"
+                );
+            }
+            let set = if v == FmiVersion::Fmi2 {
+                "fmi2SetDebugLogging"
+            } else {
+                "fmi3SetDebugLogging"
+            };
+            assert!(html.contains(&format!("once <code>{set}</code> names it")));
+        }
+    }
 }

@@ -57,6 +57,8 @@ pub struct ModelDescription {
     pub description: String,
     pub variables: Vec<Variable>,
     pub log_categories: Vec<String>,
+    /// Each log category's description, in the order of `log_categories`.
+    pub log_category_descriptions: Vec<String>,
     /// Selectors by name (from VendorAnnotations).
     pub selectors: BTreeMap<String, Selector>,
     pub units: Vec<String>,
@@ -94,6 +96,9 @@ pub fn parse(xml: &str) -> Result<ModelDescription, String> {
             .collect(),
         log_categories: grandchildren("LogCategories", "Category")
             .map(|c| text(c, "name"))
+            .collect(),
+        log_category_descriptions: grandchildren("LogCategories", "Category")
+            .map(|c| text(c, "description"))
             .collect(),
         ..Default::default()
     };
