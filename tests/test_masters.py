@@ -517,15 +517,21 @@ def test_ssp_loads_runs_and_applies_parameters(master, name):
 @pytest.mark.parametrize("name", SSP_NAMES)
 def test_ssp_same_currents_in_libcosim_ecos_fmpy(name):
     """libcosim and Ecos run the same Jacobi scheme on different time grids (int64 ns vs an
-    accumulated double): the currents agree to ~1e-11 A. fmpy.ssp accumulates time like Ecos and
-    gives the same Table2Cell currents; it does not transfer the source's initial outputs before
-    the first step (its connectors start at 0), which only matters for ThreePhaseDrive (192 V at
-    t = 0 on leg a), so there it is only required to run (test above)."""
+    accumulated double): the currents agree to ~1e-11 A. fmpy.ssp accumulates time like Ecos but
+    does not transfer the initial outputs before the first step (its connectors start at 0):
+    in Table2Cell the motor sees 0 V in the first step instead of the modulator's initial level
+    (+320 V, the quantizer level of v_ref = 0), a one-step pulse whose response decays (0.10 A
+    at first, 2.5e-4 A at 0.1 s, the SNR within 0.01 dB); in ThreePhaseDrive the source's 192 V
+    at t = 0 on leg a as well, so there it is only required to run (test above)."""
     a, _, _ = ssp_run("libcosim", name)
     b, _, _ = ssp_run("ecos", name)
     d = np.abs(a - b).max()
     assert d < 1e-9, f"{name}: libcosim and Ecos differ by {d:.3e} A"
     if name == "Table2Cell":
         c, _, _ = ssp_run("fmpy", name)
-        d = np.abs(b - c).max()
-        assert d < 1e-9, f"{name}: Ecos and fmpy.ssp differ by {d:.3e} A"
+        d = np.abs(b - c).max(axis=1)
+        assert 0.05 < d[:10].max() < 0.2, f"{name}: first steps differ by {d[:10].max():.3e} A"
+        assert d[-1000:].max() < 1e-3, f"{name}: Ecos and fmpy.ssp still differ by {d[-1000:].max():.3e} A"
+        assert np.all(np.diff(d[2::100]) < 0), f"{name}: the difference does not decay"
+        se, sf = snr_db(b[:, 0], b[:, 1], k0=2_000), snr_db(c[:, 0], c[:, 1], k0=2_000)
+        assert abs(se - sf) < 0.02, f"{name}: SNR {se:.3f} dB (Ecos) vs {sf:.3f} dB (fmpy.ssp)"

@@ -13,7 +13,9 @@ def test_validate_reports_no_problem(modulator_fmu):
 def test_simulates_with_defaults(modulator_fmu):
     r = simulate_fmu(modulator_fmu, output=["v_out", "overload"])
     assert r["time"][-1] == pytest.approx(0.1)
-    assert r["v_out"][0] == 0.0  # before the first tick the leg is off
+    # After initialization v_out is a level: the quantizer's for the initial v_ref (0 V, and
+    # a binary quantizer maps y >= 0 to +1, so +v_full_scale).
+    assert r["v_out"][0] == 320.0
     assert set(np.unique(r["v_out"][1:])) == {-320.0, 320.0}
     assert not r["overload"].any()
 
