@@ -579,8 +579,11 @@ fn random_parameter_vectors_give_designs_within_h_inf_or_name_a_parameter() {
     let mut rng = Rng(0x9e37_79b9_7f4a_7c15);
     let (mut ok, mut warned) = (0, 0);
     let mut refused = std::collections::BTreeMap::new();
-    const N: usize = 400;
-    for case in 0..N {
+    // Under valgrind (~50x slower) a few dozen vectors and no FIR designs (one SDP there takes
+    // minutes): the memory checks concern the C glue, which the DELSIG cases exercise alike.
+    let valgrind = under_valgrind();
+    let n: usize = if valgrind { 40 } else { 400 };
+    for case in 0..n {
         let design = rng.pick(&[ntfdesign::DELSIG, ntfdesign::MOTOR_FIR]);
         let order = if rng.next().is_multiple_of(5) {
             rng.pick(&[0, 9, -1])
@@ -602,8 +605,11 @@ fn random_parameter_vectors_give_designs_within_h_inf_or_name_a_parameter() {
             P::R(vr::FS, rng.around(1e3, 1e10, &[0.0, -1.0, 1.01e10])),
             P::R(vr::EVAL_FREQUENCY, rng.around(1.0, 400.0, &[-1.0])),
         ];
+        if valgrind && design == ntfdesign::MOTOR_FIR {
+            continue;
+        }
         let (s, dt, inst, log) = exit_init(&lib, kind.guid(), &params);
-        assert!(dt < BOUND, "case {case}: took {dt:?}");
+        assert!(valgrind || dt < BOUND, "case {case}: took {dt:?}");
         let l = log.lock().unwrap().clone();
         match s {
             OK | WARNING => {
@@ -653,9 +659,9 @@ fn random_parameter_vectors_give_designs_within_h_inf_or_name_a_parameter() {
             }
         }
     }
-    println!("{N} vectors: {ok} designs within h_inf, {warned} DELSIG designs above h_inf delivered with a warning, refused {refused:?}");
+    println!("{n} vectors: {ok} designs within h_inf, {warned} DELSIG designs above h_inf delivered with a warning, refused {refused:?}");
     assert!(
-        ok > N / 10 && refused.len() >= 5,
+        valgrind || (ok > n / 10 && refused.len() >= 5),
         "the vectors must exercise both outcomes"
     );
 }
