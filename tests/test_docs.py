@@ -7,6 +7,9 @@ Examples
     'dist/...'); ids README-1, README-2, ...
   * modelDescription/<Model>.html: every <pre> block, HTML entities unescaped, run with
     cwd = dist/ (the examples open '<Model>.fmu'); ids <Model>-1, <Model>-2, ...
+  * dist/fmi3/<Model>.fmu's documentation/index.html (the FMI 3.0 page fmi-build generates: an
+    FMI 3.0 fmpy example, and the fragment's examples except those that call fmpy's FMI 2.0
+    interface directly), every <pre> block, run with cwd = dist/fmi3/; ids <Model>-fmi3-1, ...
   * test_packaged_doc_is_the_tested_one: documentation/index.html inside dist/<Model>.fmu holds
     exactly the same <pre> blocks as the fragment (so the shipped doc is what was run here;
     rebuild with scripts/build-fmus after editing a fragment).
@@ -86,11 +89,25 @@ def fragment_blocks(model):
     return pre_blocks((ROOT / "modelDescription" / f"{model}.html").read_text(encoding="utf-8"))
 
 
+def fmi3_blocks(model):
+    """The <pre> blocks of the FMI 3.0 FMU's packaged page (None if it is not built)."""
+    fmu = DIST / "fmi3" / f"{model}.fmu"
+    if not fmu.exists():
+        return None
+    with zipfile.ZipFile(fmu) as z:
+        return pre_blocks(z.read("documentation/index.html").decode("utf-8"))
+
+
 def all_examples():
     out = [pytest.param(code, ROOT, id=f"README-{k}") for k, code in enumerate(readme_blocks(), 1)]
     for model in MODELS:
         out += [pytest.param(code, DIST, id=f"{model}-{k}")
                 for k, code in enumerate(fragment_blocks(model), 1)]
+        blocks = fmi3_blocks(model)
+        if blocks is None:   # fails in the test, with the reason
+            out.append(pytest.param(f"# dist/fmi3/{model}.fmu\n", DIST / "fmi3", id=f"{model}-fmi3"))
+        out += [pytest.param(code, DIST / "fmi3", id=f"{model}-fmi3-{k}")
+                for k, code in enumerate(blocks or [], 1)]
     return out
 
 
@@ -143,9 +160,10 @@ def check(code, proc, prints):
 
 @pytest.mark.parametrize("code, cwd", all_examples())
 def test_example_runs_and_says_the_truth(code, cwd, tmp_path):
+    where = DIST if cwd == ROOT else cwd   # README blocks open dist/<Model>.fmu
     for model in MODELS:
-        if f"{model}.fmu" in code and not (DIST / f"{model}.fmu").exists():
-            pytest.fail(f"dist/{model}.fmu missing: run scripts/build-fmus first")
+        if f"{model}.fmu" in code and not (where / f"{model}.fmu").exists():
+            pytest.fail(f"{where / model}.fmu missing: run scripts/build-fmus first")
     proc, prints = run_block(code, cwd, tmp_path)
     problems = check(code, proc, prints)
     assert not problems, "\n".join(problems) + f"\n--- stdout ---\n{proc.stdout[-4000:]}"
@@ -160,6 +178,15 @@ def test_packaged_doc_is_the_tested_one(model):
         shipped = pre_blocks(z.read("documentation/index.html").decode("utf-8"))
     assert shipped == fragment_blocks(model), \
         f"{fmu.name}: documentation/index.html differs from modelDescription/{model}.html: rebuild"
+
+
+@pytest.mark.parametrize("model", MODELS)
+def test_fmi3_doc_has_fmi3_examples_only(model):
+    blocks = fmi3_blocks(model)
+    assert blocks, f"dist/fmi3/{model}.fmu missing or without examples: run scripts/build-fmus"
+    assert any("FMU3Slave" in b for b in blocks)
+    for b in blocks:
+        assert "fmpy.fmi2" not in b and "FMU2Slave" not in b and "linux64" not in b, b
 
 
 def test_every_doc_has_examples():

@@ -53,9 +53,10 @@ fmu.enterInitializationMode(startTime=0.0)
 fmu.exitInitializationMode()
 t, h = 0.0, 1e-5
 for k in range(100):
-    fmu.doStep(t, h)
+    fmu.doStep(t, h)   # fmpy raises on fmi3Error; fmi3Warning is not reported
     t += h
 print(fmu.getFloat64([vr["time"], vr["@OUTPUT@"]]))
+print(fmu.getFloat64([vr["time"]])[0])   # about 0.00100 (100 steps of 1e-5 s)
 fmu.terminate()
 fmu.freeInstance()
 "#
@@ -66,7 +67,8 @@ fmu.freeInstance()
 <p>Co-Simulation without Event Mode, from the same model code and the same model description as\n\
 the FMI 2.0 FMU <code>dist/{id}.fmu</code>: the same variables with the same value references,\n\
 as Float64, Int32, Boolean and String, plus the independent variable <code>time</code>\n\
-(value reference {time_vr}). The text below is shared with the FMI 2.0 FMU and uses FMI 2.0\n\
+(value reference {time_vr}); its library is <code>binaries/x86_64-linux/{id}.so</code>. The text\n\
+below is shared with the FMI 2.0 FMU and uses FMI 2.0\n\
 names; in FMI 3.0 read <code>fmi3EnterInitializationMode(…, startTime, …)</code> for\n\
 <code>fmi2SetupExperiment</code> + <code>fmi2EnterInitializationMode</code>,\n\
 <code>fmi3GetFloat64</code>/<code>fmi3SetFloat64</code> for <code>fmi2GetReal</code>/<code>fmi2SetReal</code>,\n\
@@ -74,10 +76,42 @@ names; in FMI 3.0 read <code>fmi3EnterInitializationMode(…, startTime, …)</c
 <code>fmi2Error</code> and so on, and in fmpy <code>FMU3Slave</code> for <code>FMU2Slave</code>,\n\
 <code>enterInitializationMode(startTime=…)</code> for <code>setupExperiment</code> +\n\
 <code>enterInitializationMode</code>, <code>getFloat64</code>/<code>setFloat64</code>,\n\
-<code>getInt32</code>/<code>setInt32</code>. Results are bit-identical to the FMI 2.0 FMU's.</p>\n\
+<code>getInt32</code>/<code>setInt32</code>; fmpy's <code>simulate_fmu</code> takes either FMU as it is.\n\
+Results are bit-identical to the FMI 2.0 FMU's. Status codes: <code>fmi3OK</code>,\n\
+<code>fmi3Warning</code>, <code>fmi3Discard</code>, <code>fmi3Error</code>, <code>fmi3Fatal</code>\n\
+(0 to 4, as in FMI 2.0). The examples below run on this FMU in <code>dist/fmi3/</code>; those of\n\
+the FMI 2.0 documentation that call fmpy's FMI 2.0 interface directly are replaced by a\n\
+pointer to the example above.</p>\n\
 <h3>Example (fmpy, FMI 3.0)</h3>\n<pre>\n{}</pre>\n",
         escape(&example)
     )
+}
+
+/// The hand-written part for the FMI 3.0 page: each `<pre>` example that calls fmpy's FMI 2.0
+/// interface directly (`fmpy.fmi2`, `FMU2Slave`), which fails on an FMI 3.0 FMU, is replaced
+/// by a pointer to the generated FMI 3.0 example; the others (`simulate_fmu`) run on either.
+fn fmi3_fragment(fragment: &str) -> String {
+    let mut out = String::new();
+    let mut rest = fragment;
+    while let Some(start) = rest.find("<pre>") {
+        let end = rest[start..]
+            .find("</pre>")
+            .map_or(rest.len(), |e| start + e + "</pre>".len());
+        out.push_str(&rest[..start]);
+        let block = &rest[start..end];
+        if block.contains("fmpy.fmi2") || block.contains("FMU2Slave") {
+            out.push_str(
+                "<p><i>The FMI 2.0 FMU's documentation has an example here that uses fmpy's \
+FMU2Slave; on this FMU use <code>FMU3Slave</code> as in the FMI 3.0 example above \
+(<code>enterInitializationMode(startTime=…)</code>, <code>getFloat64</code>/<code>setFloat64</code>).</i></p>",
+            );
+        } else {
+            out.push_str(block);
+        }
+        rest = &rest[end..];
+    }
+    out.push_str(rest);
+    out
 }
 
 pub fn index_html_for(
@@ -150,6 +184,10 @@ categories enables exactly those.</p>\n<table><tr><th>category</th><th>shows</th
         }
         enums.push_str("</ul>\n");
     }
+    let fragment = match version {
+        FmiVersion::Fmi2 => fragment.to_string(),
+        FmiVersion::Fmi3 => fmi3_fragment(fragment),
+    };
     let (standard, usage) = match version {
         FmiVersion::Fmi2 => (format!("FMI 2.0 co-simulation, GUID <code>{}</code>.", crate::guid(xml)), String::new()),
         FmiVersion::Fmi3 => (
@@ -203,6 +241,19 @@ mod tests {
                 assert!(r.contains(&format!("<td>{ty}</td>")), "{r}");
             }
         }
+    }
+
+    #[test]
+    fn fmi3_pages_keep_no_fmi2_interface_example() {
+        let fragment = "<p>a</p>\n<pre>\nfrom fmpy import simulate_fmu\n</pre>\n<p>b</p>\n<pre>\nfrom fmpy.fmi2 import FMU2Slave\n</pre>\n<p>c</p>";
+        let out = fmi3_fragment(fragment);
+        assert!(out.contains("<pre>\nfrom fmpy import simulate_fmu\n</pre>"));
+        assert_eq!(out.matches("<pre>").count(), 1);
+        assert!(!out.contains("fmpy.fmi2"));
+        assert!(
+            out.contains("FMU3Slave") && out.starts_with("<p>a</p>") && out.ends_with("<p>c</p>")
+        );
+        assert_eq!(fmi3_fragment("<p>no example</p>"), "<p>no example</p>");
     }
 
     #[test]
