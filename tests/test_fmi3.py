@@ -332,11 +332,13 @@ PRE = re.compile(r"<h3>Example \(fmpy, FMI 3\.0\)</h3>\s*<pre>\n(.*?)</pre>", re
 def test_the_generated_documentation_example_runs(name, tmp_path):
     with zipfile.ZipFile(fmu_path(name, 3)) as z:
         page = z.read("documentation/index.html").decode()
-    blocks = PRE.findall(page)
-    assert len(blocks) == 1, "one FMI 3.0 example"
+    blocks = [b for b in PRE.findall(page) if "FMU3Slave" in b]
+    assert len(blocks) == 1, "one FMI 3.0 example with FMU3Slave (the others use simulate_fmu)"
     shutil.copy(fmu_path(name, 3), tmp_path / f"{name}.fmu")
     run = subprocess.run([sys.executable, "-c", html.unescape(blocks[0])], cwd=tmp_path, capture_output=True,
                          text=True, timeout=120)
     assert run.returncode == 0, run.stderr
-    t, y = eval(run.stdout.strip())
+    first, second = run.stdout.strip().splitlines()
+    t, y = eval(first)
+    assert float(second) == t, "the claim line prints time"
     assert t == pytest.approx(1e-3, abs=1e-15) and np.isfinite(y)
