@@ -36,9 +36,10 @@ fmu.enterInitializationMode(startTime=0.0)
 fmu.exitInitializationMode()
 t, h = 0.0, 1e-5
 for k in range(100):
-    fmu.doStep(t, h)
+    fmu.doStep(t, h)   # fmpy raises on fmi3Error; fmi3Warning is not reported
     t += h
 print(fmu.getFloat64([vr["time"], vr["@OUTPUT@"]]))
+print(fmu.getFloat64([vr["time"]])[0])   # about 0.00100 (100 steps of 1e-5 s)
 fmu.terminate()
 fmu.freeInstance()
 "#
@@ -49,7 +50,8 @@ fmu.freeInstance()
 <p>Co-Simulation without Event Mode, from the same model code and the same model description as\n\
 the FMI 2.0 FMU <code>dist/{id}.fmu</code>: the same variables with the same value references,\n\
 as Float64, Int32, Boolean and String, plus the independent variable <code>time</code>\n\
-(value reference {time_vr}). The text below is shared with the FMI 2.0 FMU and uses FMI 2.0\n\
+(value reference {time_vr}); its library is <code>binaries/x86_64-linux/{id}.so</code>. The text\n\
+below is shared with the FMI 2.0 FMU and uses FMI 2.0\n\
 names; in FMI 3.0 read <code>fmi3EnterInitializationMode(…, startTime, …)</code> for\n\
 <code>fmi2SetupExperiment</code> + <code>fmi2EnterInitializationMode</code>,\n\
 <code>fmi3GetFloat64</code>/<code>fmi3SetFloat64</code> for <code>fmi2GetReal</code>/<code>fmi2SetReal</code>,\n\
@@ -57,7 +59,12 @@ names; in FMI 3.0 read <code>fmi3EnterInitializationMode(…, startTime, …)</c
 <code>fmi2Error</code> and so on, and in fmpy <code>FMU3Slave</code> for <code>FMU2Slave</code>,\n\
 <code>enterInitializationMode(startTime=…)</code> for <code>setupExperiment</code> +\n\
 <code>enterInitializationMode</code>, <code>getFloat64</code>/<code>setFloat64</code>,\n\
-<code>getInt32</code>/<code>setInt32</code>. Results are bit-identical to the FMI 2.0 FMU's.</p>\n\
+<code>getInt32</code>/<code>setInt32</code>; fmpy's <code>simulate_fmu</code> takes either FMU as it is.\n\
+Results are bit-identical to the FMI 2.0 FMU's. Status codes: <code>fmi3OK</code>,\n\
+<code>fmi3Warning</code>, <code>fmi3Discard</code>, <code>fmi3Error</code>, <code>fmi3Fatal</code>\n\
+(0 to 4, as in FMI 2.0). The examples below run on this FMU in <code>dist/fmi3/</code>; those of\n\
+the FMI 2.0 documentation that call fmpy's FMI 2.0 interface directly are replaced by a\n\
+pointer to the example above.</p>\n\
 <h3>Example (fmpy, FMI 3.0)</h3>\n<pre>\n{}</pre>\n",
         escape(&example)
     )
@@ -78,6 +85,33 @@ fn variable_row(v: &crate::Variable, ty: &str) -> String {
     )
 }
 
+/// The hand-written part for the FMI 3.0 page: each `<pre>` example that calls fmpy's FMI 2.0
+/// interface directly (`fmpy.fmi2`, `FMU2Slave`), which fails on an FMI 3.0 FMU, is replaced
+/// by a pointer to the generated FMI 3.0 example; the others (`simulate_fmu`) run on either.
+fn fmi3_fragment(fragment: &str) -> String {
+    let mut out = String::new();
+    let mut rest = fragment;
+    while let Some(start) = rest.find("<pre>") {
+        let end = rest[start..]
+            .find("</pre>")
+            .map_or(rest.len(), |e| start + e + "</pre>".len());
+        out.push_str(&rest[..start]);
+        let block = &rest[start..end];
+        if block.contains("fmpy.fmi2") || block.contains("FMU2Slave") {
+            out.push_str(
+                "<p><i>The FMI 2.0 FMU's documentation has an example here that uses fmpy's \
+FMU2Slave; on this FMU use <code>FMU3Slave</code> as in the FMI 3.0 example above \
+(<code>enterInitializationMode(startTime=…)</code>, <code>getFloat64</code>/<code>setFloat64</code>).</i></p>",
+            );
+        } else {
+            out.push_str(block);
+        }
+        rest = &rest[end..];
+    }
+    out.push_str(rest);
+    out
+}
+
 /// The page of `version`'s archive.
 pub fn index_html(version: FmiVersion, md: &ModelDescription, xml: &str, fragment: &str) -> String {
     let mut rows = String::new();
@@ -91,7 +125,9 @@ pub fn index_html(version: FmiVersion, md: &ModelDescription, xml: &str, fragmen
         let t = type_name(version, v.var_type);
         let ty = match (&v.min, &v.max) {
             (Some(lo), Some(hi)) => format!("{t} {lo}..{hi}"),
-            _ => t.to_string(),
+            (Some(lo), None) => format!("{t} ≥ {lo}"),
+            (None, Some(hi)) => format!("{t} ≤ {hi}"),
+            (None, None) => t.to_string(),
         };
         rows.push_str(&variable_row(v, &ty));
     }
@@ -117,6 +153,27 @@ pub fn index_html(version: FmiVersion, md: &ModelDescription, xml: &str, fragmen
             rows.push_str(&variable_row(&row, &ty));
         }
     }
+    let set_debug_logging = match version {
+        FmiVersion::Fmi2 => "fmi2SetDebugLogging",
+        FmiVersion::Fmi3 => "fmi3SetDebugLogging",
+    };
+    let mut categories = format!(
+        "<h2>Log categories</h2>\n<p>Warnings and errors are logged from the start. \
+<code>loggingOn = true</code> at instantiation (fmpy: <code>debug_logging=True</code>) turns on \
+every other category except the per-call trace <code>logCalls</code>, which is on only once \
+<code>{set_debug_logging}</code> names it, or names no category (all of them). The FMI standard \
+leaves which categories <code>loggingOn</code> enables to the FMU; a line for every call (one a \
+step) would bury the design and warning messages. <code>{set_debug_logging}</code> with \
+categories enables exactly those.</p>\n<table><tr><th>category</th><th>shows</th></tr>\n"
+    );
+    for (name, d) in md.log_categories.iter().zip(&md.log_category_descriptions) {
+        categories.push_str(&format!(
+            "<tr><td><code>{}</code></td><td>{}</td></tr>\n",
+            escape(name),
+            escape(d)
+        ));
+    }
+    categories.push_str("</table>\n");
     let int = type_name(version, VarType::Integer);
     let mut enums = String::new();
     for sel in md.selectors.values() {
@@ -133,6 +190,10 @@ pub fn index_html(version: FmiVersion, md: &ModelDescription, xml: &str, fragmen
         }
         enums.push_str("</ul>\n");
     }
+    let fragment = match version {
+        FmiVersion::Fmi2 => fragment.to_string(),
+        FmiVersion::Fmi3 => fmi3_fragment(fragment),
+    };
     let (standard, usage) = match version {
         FmiVersion::Fmi2 => (format!("FMI 2.0 co-simulation, GUID <code>{}</code>.", crate::fmi2_guid(xml)), String::new()),
         FmiVersion::Fmi3 => (
@@ -143,9 +204,81 @@ pub fn index_html(version: FmiVersion, md: &ModelDescription, xml: &str, fragmen
     format!(
         "<!DOCTYPE html>\n<html><head><meta charset=\"utf-8\"><title>{name}</title>\n\
 <style>body{{font-family:sans-serif;max-width:60em;margin:2em auto}}table{{border-collapse:collapse}}td,th{{border:1px solid #999;padding:2px 6px}}</style></head>\n\
-<body><h1>{name}</h1><p>{desc}</p>\n<p>{standard}</p>\n{usage}{fragment}\n\
+<body><h1>{name}</h1><p>{desc}</p>\n<p>{standard}</p>\n{usage}{fragment}\n{categories}\
 <h2>Variables</h2>\n<table><tr><th>name</th><th>vr</th><th>type</th><th>causality</th><th>variability</th><th>start</th><th>unit</th><th>description</th></tr>\n{rows}</table>\n{enums}</body></html>\n",
         name = escape(&md.model_name),
         desc = escape(&md.description),
     )
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    fn page(version: FmiVersion) -> String {
+        let xml = std::fs::read_to_string(concat!(
+            env!("CARGO_MANIFEST_DIR"),
+            "/../modelDescription/DeltaSigmaModulator.xml"
+        ))
+        .unwrap();
+        let md = crate::parse(&xml).unwrap();
+        index_html(version, &md, &xml, "")
+    }
+
+    #[test]
+    fn the_variable_table_shows_each_stated_bound() {
+        for (v, int, real) in [
+            (FmiVersion::Fmi2, "Integer", "Real"),
+            (FmiVersion::Fmi3, "Int32", "Float64"),
+        ] {
+            let html = page(v);
+            // min and max: a range; max only: ≤; min only: ≥.
+            let row = |name: &str| {
+                let start = html.find(&format!("<tr><td><code>{name}</code>")).unwrap();
+                html[start..].lines().next().unwrap().to_string()
+            };
+            for (name, ty) in [
+                ("order", format!("{int} 1..8")),
+                ("fs", format!("{real} ≤ 1e10")),
+                ("eval_frequency", format!("{real} ≥ 0")),
+                ("v_ref", real.to_string()),
+            ] {
+                let r = row(name);
+                assert!(r.contains(&format!("<td>{ty}</td>")), "{r}");
+            }
+        }
+    }
+
+    #[test]
+    fn fmi3_pages_keep_no_fmi2_interface_example() {
+        let fragment = "<p>a</p>\n<pre>\nfrom fmpy import simulate_fmu\n</pre>\n<p>b</p>\n<pre>\nfrom fmpy.fmi2 import FMU2Slave\n</pre>\n<p>c</p>";
+        let out = fmi3_fragment(fragment);
+        assert!(out.contains("<pre>\nfrom fmpy import simulate_fmu\n</pre>"));
+        assert_eq!(out.matches("<pre>").count(), 1);
+        assert!(!out.contains("fmpy.fmi2"));
+        assert!(
+            out.contains("FMU3Slave") && out.starts_with("<p>a</p>") && out.ends_with("<p>c</p>")
+        );
+        assert_eq!(fmi3_fragment("<p>no example</p>"), "<p>no example</p>");
+    }
+
+    #[test]
+    fn the_log_categories_are_listed_with_what_each_shows() {
+        for v in [FmiVersion::Fmi2, FmiVersion::Fmi3] {
+            let html = page(v);
+            assert!(html.contains("<h2>Log categories</h2>"));
+            for c in ["logStatusWarning", "logStatusError", "logInfo", "logCalls"] {
+                assert!(
+                    html.contains(&format!("<tr><td><code>{c}</code></td><td>")),
+                    "{v:?} {c}"
+                );
+            }
+            let set = if v == FmiVersion::Fmi2 {
+                "fmi2SetDebugLogging"
+            } else {
+                "fmi3SetDebugLogging"
+            };
+            assert!(html.contains(&format!("once <code>{set}</code> names it")));
+        }
+    }
 }

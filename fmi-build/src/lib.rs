@@ -74,6 +74,8 @@ pub struct ModelDescription {
     pub description: String,
     pub variables: Vec<Variable>,
     pub log_categories: Vec<String>,
+    /// Each log category's description, in the order of `log_categories`.
+    pub log_category_descriptions: Vec<String>,
     /// Selectors by name (from VendorAnnotations).
     pub selectors: BTreeMap<String, Selector>,
     pub units: Vec<String>,
@@ -290,6 +292,9 @@ pub fn parse(xml: &str) -> Result<ModelDescription, String> {
         log_categories: grandchildren("LogCategories", "Category")
             .map(|c| text(c, "name"))
             .collect(),
+        log_category_descriptions: grandchildren("LogCategories", "Category")
+            .map(|c| text(c, "description"))
+            .collect(),
         ..Default::default()
     };
     for sel in grandchildren("VendorAnnotations", "Tool").flat_map(|t| t.children_named("Selector"))
@@ -396,6 +401,21 @@ fn check(md: &ModelDescription) -> Result<(), String> {
         if v.variability == "tunable" && v.var_type != VarType::Real {
             // the layer applies tunable parameters between steps on fmi2SetReal
             return Err(format!("{}: only Real parameters can be tunable", v.name));
+        }
+        fn num(x: &Option<String>) -> Option<Result<f64, &str>> {
+            x.as_deref().map(|x| x.parse::<f64>().map_err(|_| x))
+        }
+        match (num(&v.min), num(&v.max), num(&v.start)) {
+            (Some(Err(x)), _, _) | (_, Some(Err(x)), _) => {
+                return Err(format!("{}: min/max {x} is not a number", v.name))
+            }
+            (lo, hi, Some(Ok(start)))
+                if lo.is_some_and(|lo| lo.is_ok_and(|lo| start < lo))
+                    || hi.is_some_and(|hi| hi.is_ok_and(|hi| start > hi)) =>
+            {
+                return Err(format!("{}: start {start} outside min/max", v.name))
+            }
+            _ => {}
         }
         let needs_start = matches!(v.causality.as_str(), "parameter" | "input");
         if needs_start != v.start.is_some() {
@@ -504,6 +524,8 @@ pub fn time_value_reference(md: &ModelDescription) -> u32 {
             causality: fmi_export::Causality::Local,
             variability: fmi_export::Variability::Continuous,
             start: None,
+            min: None,
+            max: None,
         })
         .collect();
     fmi_export::core::independent_value_reference(&vrs)
@@ -555,6 +577,10 @@ pub fn layer_variable(v: &Variable) -> fmi_export::Variable {
         "continuous" => Variability::Continuous,
         other => panic!("{}: variability {other} not supported", v.name),
     };
+    let parse = |x: &Option<String>| {
+        x.as_ref()
+            .map(|x| x.parse::<f64>().expect("numeric min/max"))
+    };
     fmi_export::Variable {
         name: leak(&v.name),
         vr: v.value_reference,
@@ -562,6 +588,8 @@ pub fn layer_variable(v: &Variable) -> fmi_export::Variable {
         causality,
         variability,
         start,
+        min: parse(&v.min),
+        max: parse(&v.max),
     }
 }
 
@@ -619,6 +647,14 @@ pub fn source_xml(model: &str) -> String {
 }
 
 /// Rust source with the model's identity and variable table, for `include!` by the FMU crate.
+/// A `min`/`max` attribute as the Rust of an `Option<f64>`.
+fn bound(x: &Option<String>) -> String {
+    match x {
+        None => "None".into(),
+        Some(x) => format!("Some({:?})", x.parse::<f64>().expect("numeric min/max")),
+    }
+}
+
 pub fn generate_rust(md: &ModelDescription, xml: &str) -> String {
     let mut s = String::new();
     writeln!(
@@ -654,8 +690,8 @@ pub fn generate_rust(md: &ModelDescription, xml: &str) -> String {
         };
         writeln!(
             s,
-            "    fmi_export::Variable {{ name: {:?}, vr: {}, ty: fmi_export::VarType::{:?}, causality: fmi_export::Causality::{:?}, variability: fmi_export::Variability::{:?}, start: {start} }},",
-            v.name, v.value_reference, lv.ty, lv.causality, lv.variability
+            "    fmi_export::Variable {{ name: {:?}, vr: {}, ty: fmi_export::VarType::{:?}, causality: fmi_export::Causality::{:?}, variability: fmi_export::Variability::{:?}, start: {start}, min: {min}, max: {max} }},",
+            v.name, v.value_reference, lv.ty, lv.causality, lv.variability, min = bound(&v.min), max = bound(&v.max)
         )
         .unwrap();
     }
@@ -707,7 +743,7 @@ fn write_blocks(s: &mut String, md: &ModelDescription) {
             None => "None".into(),
         };
         format!(
-            "fmi_export::Variable {{ name: {:?}, vr: {}, ty: fmi_export::VarType::Real, causality: fmi_export::Causality::{causality}, variability: fmi_export::Variability::{variability}, start: {start} }}",
+            "fmi_export::Variable {{ name: {:?}, vr: {}, ty: fmi_export::VarType::Real, causality: fmi_export::Causality::{causality}, variability: fmi_export::Variability::{variability}, start: {start}, min: None, max: None }}",
             v.name, v.value_reference
         )
     };

@@ -28,6 +28,8 @@ const fn var(
         causality,
         variability,
         start,
+        min: None,
+        max: None,
     }
 }
 
