@@ -27,23 +27,12 @@ def test_simulates_with_defaults(modulator_fmu):
     (3, {"ntf_custom": '{"b":[1,-2,1],"a":[1,-1.2,0.4]}'}),
 ])
 def test_reported_ntf_is_realizable_and_peak_gain_is_consistent(modulator_fmu, design, start):
-    from fmpy import extract, read_model_description
-    from fmpy.fmi2 import FMU2Slave
-    md = read_model_description(modulator_fmu)
-    vr = {v.name: v.valueReference for v in md.modelVariables}
-    fmu = FMU2Slave(guid=md.guid, unzipDirectory=extract(modulator_fmu),
-                    modelIdentifier=md.coSimulation.modelIdentifier, instanceName="m")
-    fmu.instantiate()
-    fmu.setupExperiment(startTime=0.0)
-    fmu.setInteger([vr["ntf_design"]], [design])
-    for name, value in start.items():
-        (fmu.setString if isinstance(value, str) else fmu.setReal)([vr[name]], [value])
-    fmu.enterInitializationMode()
-    fmu.exitInitializationMode()
-    ntf = json.loads(fmu.getString([vr["ntf"]])[0].decode())
-    peak = fmu.getReal([vr["ntf_peak_gain"]])[0]
-    fmu.terminate()
-    fmu.freeInstance()
+    from drive_study.fmu import close, get_reals, get_string, open_fmu
+    f = open_fmu(modulator_fmu)
+    fmu = f.instantiate("m", {"ntf_design": design, **start})
+    ntf = json.loads(get_string(fmu, f, "ntf"))
+    peak = get_reals(fmu, f, "ntf_peak_gain")[0]
+    close(fmu)
     b, a = np.array(ntf["b"]), np.array(ntf["a"])
     assert b[0] == 1.0 and a[0] == 1.0
     w = np.linspace(0, np.pi, 200001)

@@ -103,7 +103,9 @@ fn a_step_past_the_declared_stop_time_is_refused_and_the_instance_goes_on() {
 
 #[test]
 fn a_step_refused_before_any_work_keeps_the_instance_usable() {
-    for (kind, v, lib) in all() {
+    // The FMUs with a work bound per step (the source evaluates its waveform at the step's
+    // end whatever the step: a 1e15 s step is legal for it).
+    for (kind, v, lib) in all().filter(|(k, _, _)| [Kind::motor(), Kind::modulator()].contains(k)) {
         let (inst, log) = lib.instantiate("big", kind.guid(), false);
         let inst = &*inst.unwrap();
         inst.initialize();

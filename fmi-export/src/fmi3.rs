@@ -290,7 +290,11 @@ fn float_arrays<'a, T, U, M: CoSimModel>(
 ) -> Result<(&'a [T], U), Status> {
     match (vr, v) {
         (Some(vr), Some(v)) => Ok((vr, v)),
-        _ => Err(inst.error(&format!("{}: NULL array", inst.fname(op)))),
+        (vr, _) => Err(inst.error(&format!(
+            "{}: {}",
+            inst.fname(op),
+            abi::null_array(vr.is_none())
+        ))),
     }
 }
 
