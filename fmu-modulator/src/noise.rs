@@ -457,7 +457,10 @@ pub fn peak_gain(b: &[f64], a: &[f64]) -> (f64, f64) {
         } else {
             vals[i + 1]
         };
-        if v >= left && v >= right {
+        // A plateau (equal neighbours: a gain flat to rounding, as |NTF| ≈ 1 with h_inf → 1)
+        // counts once, at its start: `>=` on both sides made every point of it a maximum to
+        // refine, millions for a pole at radius 1 − 1e-12.
+        if v > left && v >= right {
             // Every grid-local maximum is refined (there are O(degree) of them).
             let lo = if i == 0 { 0.0 } else { (i - 1) as f64 * h };
             let hi = if i == n {
