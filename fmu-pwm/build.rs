@@ -1,0 +1,3 @@
+fn main() {
+    fmi_build::build_script("../modelDescription/PwmModulator.xml");
+}
