@@ -691,6 +691,14 @@ impl<'a> Fuzzer<'a> {
                 return (name, s, vec![WARNING], Some(Model { time: t + h, ..m }));
             }
         }
+        if s == WARNING && kind == Kind::pwm() {
+            // The step in which the reference first exceeds v_full_scale warns (the random
+            // inputs reach 450 V); overmodulation is then set.
+            let vr_overmodulation = kind.vr("overmodulation");
+            if self.inst(i).get_boolean(&[vr_overmodulation]) == Ok(vec![true]) {
+                return (name, s, vec![WARNING], Some(Model { time: t + h, ..m }));
+            }
+        }
         (name, s, vec![OK], Some(Model { time: t + h, ..m }))
     }
 

@@ -18,6 +18,7 @@ pub use fmi_import::CallbackFunctions;
 /// The model names of the FMUs that some tests configure beyond what every FMU gets.
 pub const MOTOR: &str = "InductionMotor";
 pub const MODULATOR: &str = "DeltaSigmaModulator";
+pub const PWM: &str = "PwmModulator";
 
 /// One FMU of `fmus.txt`, read from its model description.
 #[derive(Debug)]
@@ -87,6 +88,9 @@ impl Kind {
     }
     pub fn modulator() -> Kind {
         Kind::named(MODULATOR)
+    }
+    pub fn pwm() -> Kind {
+        Kind::named(PWM)
     }
     /// The model name (modelIdentifier).
     pub fn name(self) -> &'static str {
