@@ -277,4 +277,8 @@ fn fmu_state_across_block_steps_is_exact() {
     assert_eq!(mo.set_state(&dmo), OK);
     let third: Vec<Vec<u64>> = (5..10).map(step).collect();
     assert_eq!(first, third, "serialized FMU state");
+    // freed, so that scripts/valgrind (which runs every conformance binary) sees no leak
+    for (inst, state) in [(&m, sm), (&m, dm), (&mo, smo), (&mo, dmo)] {
+        assert_eq!(inst.free_state(state), OK);
+    }
 }
