@@ -19,7 +19,7 @@ import pathlib
 import sys
 import time
 
-from . import coupling, paper, plots, report, tables, three_phase
+from . import coupling, paper, plots, pwm, report, tables, three_phase
 from .fmu import DIST, ROOT, fmu_file, open_fmu
 from .fmu import SAMPLES_PER_STEP as SAMPLES_PER_STEP_VAR
 from .paper import DESIGNS, N_STEPS, PAPER_TABLE1, PAPER_TABLE2, H
@@ -95,6 +95,19 @@ def main(argv=None):
     coupling_md = coupling_md + "\n" + three_phase_md
     log(f"  done in {timing['three_phase']:.1f} s")
 
+    if fmu_file("PwmModulator", args.dist, fmi3=True).exists():
+        log("ΔΣ against PWM: Table IV (three-phase drive, FMI 3.0 block steps)")
+        t0 = time.perf_counter()
+        p4 = pwm.study_pwm(args.dist, processes=args.processes)
+        timing["pwm"] = time.perf_counter() - t0
+        pwm.write_table4_csv(out / "table4.csv", p4)
+        plots.fig_pwm_vs_dsm(out / "pwm_vs_dsm.png", p4)
+        plots.fig_spectra(out / "spectra.png", p4)
+        coupling_md = coupling_md + "\n" + report.pwm_section(p4)
+        log(f"  done in {timing['pwm']:.1f} s")
+    else:
+        log(f"ΔΣ against PWM: skipped, {fmu_file('PwmModulator', args.dist, fmi3=True)} missing (scripts/build-fmus)")
+
     log("Figures")
     t0 = time.perf_counter()
     worst = plots.fig2_admittance(out / "fig2_admittance.png", motor_path)
@@ -125,8 +138,8 @@ def main(argv=None):
     print(f"Table I {timing['table1']:.1f} s, Table II {timing['table2']:.1f} s "
           f"({t2['processes']} processes), figures {timing['figures']:.1f} s, total {timing['total']:.1f} s")
     print(f"three-phase study (Table III + load step) {timing['three_phase']:.1f} s")
-    print(f"wrote {out}/table1.csv table2.csv table3.csv load_step.csv coupling.csv report.md "
-          "fig2_admittance.png fig3_ntf.png currents.png load_step.png")
+    print(f"wrote {out}/table1.csv table2.csv table3.csv table4.csv load_step.csv coupling.csv report.md "
+          "fig2_admittance.png fig3_ntf.png currents.png load_step.png pwm_vs_dsm.png spectra.png")
     ok = not bad1 and not bad2 and all(c[2] for c in checks)
     if not ok:
         print("SOME CELLS OR CONCLUSIONS DO NOT REPRODUCE: see report.md", file=sys.stderr)

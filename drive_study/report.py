@@ -205,6 +205,7 @@ Other remarks of the paper on Table II (informative; these are the paper's ✗ m
   Per cell: {cells}. Reference runs: {ideal}.
 * Coupling study (SNR against h and against the master's ordering): {timing.get('coupling', float('nan')):.1f} s.
 * Three-phase study (Table III and the load step): {timing.get('three_phase', float('nan')):.1f} s (target ≤ 60 s; {run_how}).
+* ΔΣ against PWM (Table IV): {timing.get('pwm', float('nan')):.1f} s (target ≤ 60 s; FMI 3.0 block steps of 10 ms).
 * Figures: {timing['figures']:.1f} s. Whole study: {timing['total']:.1f} s.
 """
     pathlib.Path(path).write_text(text)
