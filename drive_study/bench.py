@@ -7,6 +7,9 @@
                            simulateDSM on each FMU NTF, scipy.signal.lfilter through Ŷ(z)
                            (bilinear eq. (2)) for the fed and the ideal current
   three_phase_fmpy_blocks_s  Table III + the load step through fmpy with blocks, 2 processes
+  pwm_cell_s / dsm_cell_s  one cell of Table IV (three legs + the nonlinear motor, 0.7 s, blocks
+                           of 10 ms): PWM natural sampling at f_c = 30 kHz, ΔΣ (DELSIG) at fs =
+                           100 kHz — both about 60 kHz switching
   sweep_100_cells_s        the README's 100-cell sweep on a LocalCluster of 2 workers (blocks)
 
 Usage: python -m drive_study.bench [--quick] [--no-sweep]   (median of the runs, min…max)
@@ -25,7 +28,7 @@ import warnings
 
 import numpy as np
 
-from . import tables, three_phase
+from . import pwm, tables, three_phase
 from .fmu import ROOT, fmu_file, open_fmu
 from .paper import AMPLITUDE, DESIGNS, FREQUENCY, K_START, N_STEPS, SLIPS, H, snr_db
 
@@ -81,6 +84,14 @@ def three_phase_blocks():
     three_phase.study_three_phase(processes=2, progress=False, samples_per_step=1000)
 
 
+def pwm_cell():
+    pwm.run_cell("pwm", "pwm_natural", 30e3, 1.366)
+
+
+def dsm_cell():
+    pwm.run_cell("dsm", "delsig", 100e3, 1.366)
+
+
 def sweep_100():
     out = pathlib.Path(tempfile.mkdtemp(prefix="bench-sweep-"))
     try:
@@ -114,6 +125,8 @@ def main(argv=None):
         "table2_fmpy_one_tick_s": timed(table2_one_tick, 1),
         "table2_pydsm_s": timed(lambda: table2_pydsm(ntfs), runs),
         "three_phase_fmpy_blocks_s": timed(three_phase_blocks, 1 if args.quick else 2),
+        "pwm_cell_s": timed(pwm_cell, runs),
+        "dsm_cell_s": timed(dsm_cell, runs),
     }
     if not args.no_sweep:
         results["sweep_100_cells_s"] = [sweep_100()]

@@ -853,15 +853,17 @@ mod tests {
 
     #[test]
     fn the_fmi2_description_is_the_source_without_the_fmi3_section() {
-        // The GUIDs of the FMI 2.0 FMUs before the FMI-3-only section existed: the FMI 2.0
-        // text is byte for byte what it was.
+        // The GUIDs of the FMI 2.0 FMUs as recorded (a hash of their FMI 2.0 text): the
+        // FMI-3-only section must not change them. Recorded after the domains, categories and
+        // switching_rate_recent entered the descriptions; a change of the FMI 2.0 text is a
+        // decision: record the new GUID here.
         for (name, guid) in [
             (
                 "DeltaSigmaModulator",
-                "{f48d899d-54df-5d20-8f29-9120aefa2392}",
+                "{9b0373ef-b664-3cc3-fb0b-e329d94087ae}",
             ),
-            ("InductionMotor", "{676de43a-7518-c256-abdb-83beaf48bee7}"),
-            ("ThreePhaseSource", "{4472f5fe-2777-79c9-a3a9-83d12b3c96f7}"),
+            ("InductionMotor", "{0b533755-2010-3120-08e6-812da18f55e1}"),
+            ("ThreePhaseSource", "{4fa50bcd-ac9c-375d-c074-d718d586411b}"),
         ] {
             let xml = source(name);
             assert_eq!(fmi2_guid(&xml), guid, "{name}");
@@ -879,14 +881,14 @@ mod tests {
     fn fmi3_section_is_checked() {
         let xml = source("DeltaSigmaModulator");
         let low = xml.replace(
-            r#"name="v_out_block" valueReference="38""#,
+            r#"name="v_out_block" valueReference="39""#,
             r#"name="v_out_block" valueReference="3""#,
         );
         assert!(parse(&low).unwrap_err().contains("above time's"));
         let wrong = xml.replace(r#"replaces="v_ref""#, r#"replaces="v_out""#);
         assert!(parse(&wrong).unwrap_err().contains("replaces v_out"));
         let rs = generate_rust(&parse(&xml).unwrap(), &xml);
-        assert!(rs.contains("pub const SAMPLES_PER_STEP: u32 = 36;"));
+        assert!(rs.contains("pub const SAMPLES_PER_STEP: u32 = 37;"));
         assert!(rs.contains("scalar: Some(26)"));
     }
 
