@@ -10,7 +10,8 @@ fixed step steps all components over [t, t + 1e-5) in the order of the system, t
 connection's output to its input (Jacobi: the motor gets the level of the modulator's previous
 tick; the source's outputs after a step are its values at the step's end, so the modulators see
 v_ref(t) during [t, t + h), as in the SSP files in libcosim and Ecos). At initialization the
-engine copies the connections once before the components leave initialization mode.
+engine copies the connections once, connection after connection (a modulator's initial level
+then follows the v_ref just copied to it), before the components leave initialization mode.
 
 Every parameter of every component is a container parameter `<component>.<parameter>` with the
 system's value as start (the engine sets the start values into the components when it is

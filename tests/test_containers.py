@@ -1,8 +1,9 @@
 """The container FMUs (dist/containers/*.fmu, fmpy's container engine) stepped at 1 ms by three
 FMI 2.0 masters — fmpy, libcosim, Ecos — against the same system run one tick per step by a
 Jacobi loop of our own over the component FMUs (the engine's coupling inside: every component
-steps [t, t+h), then each connection's output goes to its input; at initialization the
-connections are copied once before the components leave initialization mode). Outputs at every
+steps [t, t+h), then each connection's output goes to its input, connection after connection;
+at initialization the connections are copied once, in the same order, before the components
+leave initialization mode). Outputs at every
 1 ms point must agree to 1e-12 relative, every container parameter must read back as set.
 """
 import math
@@ -58,9 +59,10 @@ def jacobi_one_tick(name, load_torque=None):
             fmu.enterInitializationMode()
 
         def copy():
-            values = [inst[a].getReal([files[a].vr[ac]])[0] for (a, ac), _ in conns]
-            for ((_, _), (b, bc)), v in zip(conns, values):
-                inst[b].setReal([files[b].vr[bc]], [v])
+            # connection after connection, as the engine does: at initialization an output
+            # can depend on an input just copied (a modulator's initial level on its v_ref)
+            for (a, ac), (b, bc) in conns:
+                inst[b].setReal([files[b].vr[bc]], inst[a].getReal([files[a].vr[ac]]))
 
         copy()
         for c in comps:
