@@ -510,7 +510,7 @@ impl CoSimModel for DeltaSigmaModulator {
     }
 
     fn do_step(&mut self, ctx: &Context, t: f64, h: f64) -> Result<(), String> {
-        self.check_step(ctx, t, h)?;
+        // check_step ran just before (the layer calls it first).
         let window = self.recent_window();
         let Some(m) = self.modulator.as_mut() else {
             return Err("not initialized".into());

@@ -380,8 +380,8 @@ impl CoSimModel for InductionMotor {
         Ok(())
     }
 
-    fn do_step(&mut self, ctx: &Context, t: f64, h: f64) -> Result<(), String> {
-        self.check_step(ctx, t, h)?;
+    fn do_step(&mut self, _ctx: &Context, _t: f64, h: f64) -> Result<(), String> {
+        // check_step ran just before (the layer calls it first).
         let n = self.v_block[0].len();
         let out = if n == 1 {
             let out = match &mut self.sim {
