@@ -125,10 +125,11 @@ class _Legs:
         else:
             self.blocks = [(BlockPort(f, self.file, n, "v_ref_block"), BlockPort(f, self.file, n, "v_out_block"))
                            for f in self.fmus]
+            self.col = np.empty(n)
 
     def step_block(self, t, u, out):
         """One step of n ticks from t: u (n × 3) the commands; fills out (n × 3) with the levels."""
-        col = np.empty(self.n)
+        col = self.col
         for k, (f, (v_ref, v_out)) in enumerate(zip(self.fmus, self.blocks)):
             v_ref.set(np.ascontiguousarray(u[:, k]))
             f.doStep(t, self.n * H)

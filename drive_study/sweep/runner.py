@@ -31,13 +31,17 @@ _LOCAL = threading.local()
 _RUNNER_IDS = itertools.count(1)
 
 
-def _logger(component, instance_name, status, category, message):
-    name = instance_name.decode("utf-8", "replace") if instance_name else ""
+def _record(name, status, message):
+    """Keeps the last 20 (status, text) of instance `name`."""
     text = message.decode("utf-8", "replace") if message else ""
     with _LOG_LOCK:
         buf = _LOG.setdefault(name, [])
         buf.append((int(status), text))
         del buf[:-20]
+
+
+def _logger(component, instance_name, status, category, message):
+    _record(instance_name.decode("utf-8", "replace") if instance_name else "", status, message)
 
 
 def _callbacks():
@@ -87,11 +91,7 @@ class Runner:
         name = self._name(role)
 
         def log(_env, status, _category, message):   # FMI 3.0: one callback per instance
-            text = message.decode("utf-8", "replace") if message else ""
-            with _LOG_LOCK:
-                buf = _LOG.setdefault(name, [])
-                buf.append((int(status), text))
-                del buf[:-20]
+            _record(name, status, message)
         return fmu_file.new_instance(name, callbacks=log)
 
     def _instance(self, role, fmu_file):

@@ -577,10 +577,6 @@ pub fn layer_variable(v: &Variable) -> fmi_export::Variable {
         "continuous" => Variability::Continuous,
         other => panic!("{}: variability {other} not supported", v.name),
     };
-    let parse = |x: &Option<String>| {
-        x.as_ref()
-            .map(|x| x.parse::<f64>().expect("numeric min/max"))
-    };
     fmi_export::Variable {
         name: leak(&v.name),
         vr: v.value_reference,
@@ -588,8 +584,8 @@ pub fn layer_variable(v: &Variable) -> fmi_export::Variable {
         causality,
         variability,
         start,
-        min: parse(&v.min),
-        max: parse(&v.max),
+        min: bound_value(&v.min),
+        max: bound_value(&v.max),
     }
 }
 
@@ -647,11 +643,17 @@ pub fn source_xml(model: &str) -> String {
 }
 
 /// Rust source with the model's identity and variable table, for `include!` by the FMU crate.
+/// A `min`/`max` attribute's value.
+fn bound_value(x: &Option<String>) -> Option<f64> {
+    x.as_ref()
+        .map(|x| x.parse::<f64>().expect("numeric min/max"))
+}
+
 /// A `min`/`max` attribute as the Rust of an `Option<f64>`.
 fn bound(x: &Option<String>) -> String {
-    match x {
+    match bound_value(x) {
         None => "None".into(),
-        Some(x) => format!("Some({:?})", x.parse::<f64>().expect("numeric min/max")),
+        Some(x) => format!("Some({x:?})"),
     }
 }
 

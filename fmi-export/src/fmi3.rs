@@ -270,18 +270,12 @@ fn arrays<'a, T, U, M: CoSimModel>(
             inst.fname(op)
         )));
     }
-    match (vr, v) {
-        (Some(vr), Some(v)) => Ok((vr, v)),
-        (vr, _) => Err(inst.error(&format!(
-            "{}: {}",
-            inst.fname(op),
-            abi::null_array(vr.is_none())
-        ))),
-    }
+    float_arrays(inst, op, vr, v)
 }
 
-/// The value references and values of a get or set of Float64 variables, which include
-/// arrays: the core checks that `nValues` is the sum of their sizes.
+/// The value references and values of a get or set, or the error that one of them is NULL
+/// (Float64 variables include arrays: the core checks that `nValues` is the sum of their
+/// sizes; `arrays` checks the scalar types' count first).
 fn float_arrays<'a, T, U, M: CoSimModel>(
     inst: &Instance<M>,
     op: Op,

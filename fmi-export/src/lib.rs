@@ -251,6 +251,20 @@ pub fn num(x: f64) -> String {
 /// `cdylib`. Invoke once, in the crate that builds the FMU's shared library, behind a cargo
 /// feature (the FMU crates' `fmi-exports`): an rlib carrying the `#[no_mangle]` functions
 /// would give any binary that links two FMU crates each symbol twice.
+/// The model-description constants of [`CoSimModel`] from a crate's generated table module
+/// (`fmi_build::generate_rust`): `impl CoSimModel for M { fmi_export::model_description!(md); … }`.
+#[macro_export]
+macro_rules! model_description {
+    ($md:ident) => {
+        const MODEL_IDENTIFIER: &'static str = $md::MODEL_IDENTIFIER;
+        const GUID: &'static str = $md::GUID;
+        const VARIABLES: &'static [$crate::Variable] = $md::VARIABLES;
+        const LOG_CATEGORIES: &'static [&'static str] = $md::LOG_CATEGORIES;
+        const BLOCKS: $crate::Blocks = $md::BLOCKS;
+        const INSTANTIATION_TOKEN: &'static str = $md::INSTANTIATION_TOKEN;
+    };
+}
+
 #[macro_export]
 macro_rules! export_fmi {
     ($model:ty) => {

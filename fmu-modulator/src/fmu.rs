@@ -150,9 +150,9 @@ impl DeltaSigmaModulator {
         self.recent.len() as f64 * self.design.ctx.fs / span as f64
     }
 
-    /// Forgets the level changes that left the window.
-    fn trim_recent(&mut self) {
-        let oldest = self.next_tick.saturating_sub(self.recent_window());
+    /// Forgets the level changes that left the window of `window` ticks.
+    fn trim_recent(&mut self, window: u64) {
+        let oldest = self.next_tick.saturating_sub(window);
         while self.recent.front().is_some_and(|&k| k < oldest) {
             self.recent.pop_front();
         }
@@ -215,12 +215,7 @@ impl DeltaSigmaModulator {
 }
 
 impl CoSimModel for DeltaSigmaModulator {
-    const MODEL_IDENTIFIER: &'static str = md::MODEL_IDENTIFIER;
-    const GUID: &'static str = md::GUID;
-    const VARIABLES: &'static [fmi_export::Variable] = md::VARIABLES;
-    const LOG_CATEGORIES: &'static [&'static str] = md::LOG_CATEGORIES;
-    const BLOCKS: fmi_export::Blocks = md::BLOCKS;
-    const INSTANTIATION_TOKEN: &'static str = md::INSTANTIATION_TOKEN;
+    fmi_export::model_description!(md);
 
     fn new() -> Self {
         DeltaSigmaModulator {
@@ -571,7 +566,7 @@ impl CoSimModel for DeltaSigmaModulator {
             }
         }
         let ticks = self.next_tick - first;
-        self.trim_recent();
+        self.trim_recent(window);
         self.y_peak = y_peak;
         self.elapsed = t + h - ctx.start_time;
         if ticks == 0 {

@@ -76,14 +76,24 @@ impl InductionMotor {
         self.i_abc_avg = out.map(|o| o.i_abc_avg).unwrap_or(self.i_abc);
     }
 
-    /// The speed, torque and slip now into element j of the mechanical blocks.
+    /// The speed `w_m`, the torque and their slip into element j of the mechanical blocks
+    /// (every element with `j` = None).
+    fn put_mechanics(&mut self, j: Option<usize>, w_m: f64, torque: f64) {
+        let slip = physics::slip(self.params.poles, w_m, self.f_supply);
+        for (b, x) in self.mech_block.iter_mut().zip([w_m, torque, slip]) {
+            match j {
+                Some(j) => b[j] = x,
+                None => b.fill(x),
+            }
+        }
+    }
+
+    /// The speed and torque of the simulator's state now (inside a block step, where the
+    /// scalar outputs are not updated) into element j of the mechanical blocks.
     fn record_mechanics(&mut self, j: usize) {
         if let Some(sim) = &self.sim {
             let o = sim_outputs(sim, &self.params, self.slip, self.f_supply);
-            let slip = physics::slip(self.params.poles, o.w_m, self.f_supply);
-            for (b, x) in self.mech_block.iter_mut().zip([o.w_m, o.torque, slip]) {
-                b[j] = x;
-            }
+            self.put_mechanics(Some(j), o.w_m, o.torque);
         }
     }
 }
@@ -125,12 +135,7 @@ fn sim_outputs(sim: &Sim, params: &MotorParams, slip: f64, f_supply: f64) -> Sim
 }
 
 impl CoSimModel for InductionMotor {
-    const MODEL_IDENTIFIER: &'static str = md::MODEL_IDENTIFIER;
-    const GUID: &'static str = md::GUID;
-    const VARIABLES: &'static [fmi_export::Variable] = md::VARIABLES;
-    const LOG_CATEGORIES: &'static [&'static str] = md::LOG_CATEGORIES;
-    const BLOCKS: fmi_export::Blocks = md::BLOCKS;
-    const INSTANTIATION_TOKEN: &'static str = md::INSTANTIATION_TOKEN;
+    fmi_export::model_description!(md);
 
     fn new() -> Self {
         InductionMotor {
@@ -333,14 +338,7 @@ impl CoSimModel for InductionMotor {
         for (b, i) in self.i_block.iter_mut().zip(self.i_abc) {
             b.fill(i);
         }
-        let slip = self.slip_actual();
-        for (b, x) in self
-            .mech_block
-            .iter_mut()
-            .zip([self.w_m, self.torque, slip])
-        {
-            b.fill(x);
-        }
+        self.put_mechanics(None, self.w_m, self.torque);
         ctx.info(&format!(
             "{} motor ready{}",
             if self.model == motormodel::NONLINEAR {
@@ -420,14 +418,7 @@ impl CoSimModel for InductionMotor {
         };
         self.update_outputs(Some(out));
         if n == 1 {
-            let slip = self.slip_actual();
-            for (b, x) in self
-                .mech_block
-                .iter_mut()
-                .zip([self.w_m, self.torque, slip])
-            {
-                b[0] = x;
-            }
+            self.put_mechanics(Some(0), self.w_m, self.torque);
         }
         if self
             .i_abc

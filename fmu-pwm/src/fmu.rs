@@ -63,12 +63,7 @@ impl PwmModulator {
 }
 
 impl CoSimModel for PwmModulator {
-    const MODEL_IDENTIFIER: &'static str = md::MODEL_IDENTIFIER;
-    const GUID: &'static str = md::GUID;
-    const VARIABLES: &'static [fmi_export::Variable] = md::VARIABLES;
-    const LOG_CATEGORIES: &'static [&'static str] = md::LOG_CATEGORIES;
-    const BLOCKS: fmi_export::Blocks = md::BLOCKS;
-    const INSTANTIATION_TOKEN: &'static str = md::INSTANTIATION_TOKEN;
+    fmi_export::model_description!(md);
 
     /// Zeros: the layer applies the XML's start values right after.
     fn new() -> Self {
