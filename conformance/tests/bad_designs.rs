@@ -10,8 +10,13 @@ use fmi_import::{Instance, Library, ERROR, OK, WARNING};
 use fmu_modulator::md::{ntfdesign, vr};
 use std::time::{Duration, Instant};
 
-/// How long refusing a design may take.
-const BOUND: Duration = Duration::from_secs(5);
+/// How long refusing a design may take: 5 s on the machine itself, scaled by
+/// `CONFORMANCE_TIME_SCALE` where the FMU runs emulated (scripts/test-platforms sets it for
+/// qemu-user, which runs the aarch64 code several times slower; the bound measures the machine,
+/// the checks beside it do not change).
+fn bound() -> Duration {
+    Duration::from_secs(5) * env_usize("CONFORMANCE_TIME_SCALE", 1) as u32
+}
 
 /// Held by the tests that time designs, so that they do not share the cores (and the time
 /// bound) with each other.
@@ -60,7 +65,7 @@ fn assert_refused(kind: Kind, lib: &Library, what: &str, name: &str, params: &[P
         "{what}: must be refused; log {:?}",
         messages(&log)
     );
-    assert!(dt < BOUND, "{what}: refused only after {dt:?}");
+    assert!(dt < bound(), "{what}: refused only after {dt:?}");
     let prefix = format!("fmi2ExitInitializationMode: {name}:");
     let msg = log
         .lock()
@@ -370,7 +375,7 @@ fn check_hard_designs(lib: &Library, hard: Vec<(&str, Vec<P>, Outcome)>) {
     let kind = Kind::modulator();
     for (what, params, expected) in hard {
         let (s, dt, inst, log) = exit_init(lib, kind.guid(), &params);
-        assert!(dt < BOUND, "{what}: took {dt:?}");
+        assert!(dt < bound(), "{what}: took {dt:?}");
         if expected == Outcome::Design {
             assert_eq!(s, OK, "{what}: must design; log {:?}", messages(&log));
         } else {
@@ -609,7 +614,7 @@ fn random_parameter_vectors_give_designs_within_h_inf_or_name_a_parameter() {
             continue;
         }
         let (s, dt, inst, log) = exit_init(&lib, kind.guid(), &params);
-        assert!(valgrind || dt < BOUND, "case {case}: took {dt:?}");
+        assert!(valgrind || dt < bound(), "case {case}: took {dt:?}");
         let l = log.lock().unwrap().clone();
         match s {
             OK | WARNING => {

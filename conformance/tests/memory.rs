@@ -1,7 +1,8 @@
 //! Memory: load, instantiate, use, free and unload each library 100 times in one process;
 //! thousands of instances in a row. No crash, and the resident set does not grow with the
-//! number of cycles. (scripts/valgrind runs the C-ABI tests under memcheck for invalid
-//! accesses and definite leaks.)
+//! number of cycles (the load/unload bound not checked under valgrind or qemu-user, whose own
+//! memory it would measure: qemu translates each newly loaded library's code again). (scripts/valgrind runs the C-ABI tests under memcheck for invalid accesses and
+//! definite leaks.)
 
 mod common;
 
@@ -12,10 +13,43 @@ use fmi_import::{Library, OK};
 static SERIAL: std::sync::Mutex<()> = std::sync::Mutex::new(());
 
 /// Resident set size of this process, in kB.
+#[cfg(unix)]
 fn rss_kb() -> u64 {
     let status = std::fs::read_to_string("/proc/self/status").unwrap();
     let line = status.lines().find(|l| l.starts_with("VmRSS:")).unwrap();
     line.split_whitespace().nth(1).unwrap().parse().unwrap()
+}
+
+/// The working set of this process, in kB (Windows' resident set).
+#[cfg(windows)]
+fn rss_kb() -> u64 {
+    /// `PROCESS_MEMORY_COUNTERS`.
+    #[repr(C)]
+    #[derive(Default)]
+    struct Counters {
+        cb: u32,
+        page_fault_count: u32,
+        peak_working_set_size: usize,
+        working_set_size: usize,
+        quota: [usize; 4],
+        pagefile_usage: usize,
+        peak_pagefile_usage: usize,
+    }
+    #[link(name = "kernel32")]
+    extern "system" {
+        fn GetCurrentProcess() -> *mut std::ffi::c_void;
+        fn K32GetProcessMemoryInfo(p: *mut std::ffi::c_void, c: *mut Counters, cb: u32) -> i32;
+    }
+    let mut c = Counters {
+        cb: std::mem::size_of::<Counters>() as u32,
+        ..Default::default()
+    };
+    // SAFETY: the pseudo-handle of this process and a counters struct of the size given.
+    assert_ne!(
+        unsafe { K32GetProcessMemoryInfo(GetCurrentProcess(), &mut c, c.cb) },
+        0
+    );
+    c.working_set_size as u64 / 1024
 }
 
 /// A short life of one instance, touching every kind of allocation: strings, FMU states,
@@ -68,7 +102,7 @@ fn load_instantiate_free_unload_100_times() {
             rss[n / 2],
             rss[n - 1]
         );
-        if !under_valgrind() {
+        if !under_valgrind() && !under_qemu() {
             assert!(
                 growth < 4096,
                 "{kind:?}: RSS grew by {growth} kB over the last {} load/unload cycles",

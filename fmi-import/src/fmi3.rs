@@ -52,12 +52,10 @@ macro_rules! fmi3_functions {
             /// The exported names, in the order of the struct.
             pub const NAMES: &'static [&'static str] = &[$($sym),*];
             /// # Safety
-            /// `handle` is a live dlopen handle of an FMI 3.0 library.
-            unsafe fn resolve(handle: *mut c_void) -> Result<Self, String> {
+            /// `lib` is an FMI 3.0 library.
+            unsafe fn resolve(lib: &crate::SharedLibrary) -> Result<Self, String> {
                 Ok(Functions { $($field: {
-                    let name = CString::new($sym).unwrap();
-                    // SAFETY: dlsym on a live handle; the symbol has the FMI 3.0 signature.
-                    let p = unsafe { libc::dlsym(handle, name.as_ptr()) };
+                    let p = lib.symbol($sym);
                     if p.is_null() { return Err(format!("symbol {} missing (a library built without its feature fmi-exports? scripts/build-fmus builds it with)", $sym)); }
                     // SAFETY: function pointer of the declared FMI signature.
                     unsafe { std::mem::transmute::<*mut c_void, unsafe extern "C" fn($($arg),*) -> $ret>(p) }
@@ -152,28 +150,18 @@ fmi3_functions! {
 
 /// A loaded FMI 3.0 shared object.
 pub struct Library {
-    handle: *mut c_void,
     pub f: Functions,
+    // Dropped after `f`, whose pointers point into it.
+    _lib: crate::SharedLibrary,
 }
-
-// SAFETY: as the FMI 2.0 Library: immutable after loading; the FMUs keep no global state.
-unsafe impl Send for Library {}
-// SAFETY: as above.
-unsafe impl Sync for Library {}
 
 impl Library {
     pub fn load(path: &Path) -> Result<Library, String> {
-        // SAFETY: a path and a resolver of this module's signatures.
-        let handle = unsafe { crate::dlopen(path)? };
-        // SAFETY: live handle of an FMI library.
-        match unsafe { Functions::resolve(handle) } {
-            Ok(f) => Ok(Library { handle, f }),
-            Err(e) => {
-                // SAFETY: handle from dlopen above.
-                unsafe { libc::dlclose(handle) };
-                Err(e)
-            }
-        }
+        // SAFETY: loading an FMU library runs its initializers.
+        let lib = unsafe { crate::SharedLibrary::open(path)? };
+        // SAFETY: an FMI 3.0 library; the functions live as long as `lib`, which Library owns.
+        let f = unsafe { Functions::resolve(&lib)? };
+        Ok(Library { f, _lib: lib })
     }
 
     /// fmi3InstantiateCoSimulation (no event mode, no early return, no intermediate
@@ -253,13 +241,6 @@ impl Library {
             _log: log.clone(),
         });
         (inst, log)
-    }
-}
-
-impl Drop for Library {
-    fn drop(&mut self) {
-        // SAFETY: handle from dlopen; instances borrow the library, so none is alive.
-        unsafe { libc::dlclose(self.handle) };
     }
 }
 

@@ -16,9 +16,12 @@ pub const ERROR: i32 = 3;
 pub const FATAL: i32 = 4;
 
 /// The logger as an FMU calls it, `logger(env, name, status, category, "%s", message)`.
-/// Stable Rust cannot define a variadic function; on x86-64 System V the first six integer
-/// arguments travel in registers whether or not the call is variadic, so a callee declared
-/// with the one `%s` argument explicitly receives it. Our FMUs always log with exactly "%s".
+/// Stable Rust cannot define a variadic function; a callee declared with the one `%s` argument
+/// explicitly receives it on each platform the FMUs ship for, because there a variadic call
+/// passes integer and pointer arguments as a plain call does: in the first six registers on
+/// x86-64 System V, in x0–x7 on aarch64 Linux (AAPCS64; Apple's arm64 would differ), and on
+/// Windows x64 in rcx, rdx, r8, r9 and then on the stack at the same slots. Our FMUs always
+/// log with exactly "%s"; the conformance suite runs through this callee on all three.
 type LoggerFn = unsafe extern "C" fn(
     *mut c_void,
     *const c_char,
@@ -97,12 +100,10 @@ macro_rules! fmi_functions {
         pub struct Functions { $(pub $field: unsafe extern "C" fn($($arg),*) -> $ret,)* }
         impl Functions {
             /// # Safety
-            /// `handle` is a live dlopen handle of an FMI 2.0 library.
-            unsafe fn resolve(handle: *mut c_void) -> Result<Self, String> {
+            /// `lib` is an FMI 2.0 library.
+            unsafe fn resolve(lib: &SharedLibrary) -> Result<Self, String> {
                 Ok(Functions { $($field: {
-                    let name = CString::new($sym).unwrap();
-                    // SAFETY: dlsym on a live handle; the symbol has the FMI 2.0 signature.
-                    let p = unsafe { libc::dlsym(handle, name.as_ptr()) };
+                    let p = lib.symbol($sym);
                     if p.is_null() { return Err(format!("symbol {} missing (a library built without its feature fmi-exports? scripts/build-fmus builds it with)", $sym)); }
                     // SAFETY: function pointer of the declared FMI signature.
                     unsafe { std::mem::transmute::<*mut c_void, unsafe extern "C" fn($($arg),*) -> $ret>(p) }
@@ -155,52 +156,18 @@ fmi_functions! {
 
 /// A loaded FMU shared object.
 pub struct Library {
-    handle: *mut c_void,
     pub f: Functions,
-}
-
-// SAFETY: the library handle and function pointers are immutable after loading; the FMUs keep
-// no global state, so instances may live in different threads.
-unsafe impl Send for Library {}
-// SAFETY: as above.
-unsafe impl Sync for Library {}
-
-/// dlopen with RTLD_LOCAL (which keeps FMUs' symbols apart).
-///
-/// # Safety
-/// Loading a library runs its initializers.
-pub(crate) unsafe fn dlopen(path: &Path) -> Result<*mut c_void, String> {
-    let p = CString::new(path.to_string_lossy().as_bytes()).map_err(|e| e.to_string())?;
-    // SAFETY: dlopen with a NUL-terminated path.
-    let handle = unsafe { libc::dlopen(p.as_ptr(), libc::RTLD_NOW | libc::RTLD_LOCAL) };
-    if handle.is_null() {
-        // SAFETY: dlerror returns a NUL-terminated message or NULL.
-        let err = unsafe { libc::dlerror() };
-        let msg = if err.is_null() {
-            "unknown".into()
-        } else {
-            unsafe { CStr::from_ptr(err) }
-                .to_string_lossy()
-                .into_owned()
-        };
-        return Err(format!("dlopen {}: {msg}", path.display()));
-    }
-    Ok(handle)
+    // Dropped after `f`, whose pointers point into it.
+    _lib: SharedLibrary,
 }
 
 impl Library {
     pub fn load(path: &Path) -> Result<Library, String> {
-        // SAFETY: loading an FMU library.
-        let handle = unsafe { dlopen(path)? };
-        // SAFETY: live handle of an FMI library.
-        match unsafe { Functions::resolve(handle) } {
-            Ok(f) => Ok(Library { handle, f }),
-            Err(e) => {
-                // SAFETY: handle from dlopen above.
-                unsafe { libc::dlclose(handle) };
-                Err(e)
-            }
-        }
+        // SAFETY: loading an FMU library runs its initializers.
+        let lib = unsafe { SharedLibrary::open(path)? };
+        // SAFETY: an FMI library; the functions live as long as `lib`, which Library owns.
+        let f = unsafe { Functions::resolve(&lib)? };
+        Ok(Library { f, _lib: lib })
     }
 
     /// Instantiates a co-simulation slave; `None` if the FMU refused (see the log).
@@ -249,13 +216,6 @@ impl Library {
             _log: log.clone(),
         });
         (inst, log)
-    }
-}
-
-impl Drop for Library {
-    fn drop(&mut self) {
-        // SAFETY: handle from dlopen; instances borrow the library, so none is alive.
-        unsafe { libc::dlclose(self.handle) };
     }
 }
 
@@ -450,18 +410,17 @@ impl Drop for Instance<'_> {
 }
 
 pub mod fmi3;
+mod shared_library;
+pub use shared_library::{library_dir, library_file_name, SharedLibrary};
 mod slave;
 pub use slave::{AnyLibrary, FmiVersion, Slave, VERSIONS};
 
-/// `<workspace>/target/release/lib<crate>.so`, as built by `scripts/build-fmus` (one library
+/// The library of an FMU crate as built by `scripts/build-fmus`
+/// ([`library_dir`]/[`library_file_name`]: `target/release/lib<crate>.so` natively): one library
 /// per FMU, exporting both the FMI 2.0 and the FMI 3.0 functions with the package's feature
-/// `fmi-exports`; a plain `cargo build` of the package writes a library without them there).
+/// `fmi-exports` (a plain `cargo build` of the package writes a library without them there).
 pub fn release_library(crate_name: &str) -> PathBuf {
-    let p = Path::new(env!("CARGO_MANIFEST_DIR"))
-        .join("..")
-        .join("target")
-        .join("release")
-        .join(format!("lib{crate_name}.so"));
+    let p = library_dir().join(library_file_name(crate_name));
     assert!(
         p.exists(),
         "{} not found: run scripts/build-fmus first",

@@ -5,8 +5,7 @@
 //! them), to compare an instance with a fresh one.
 
 use super::{Kind, STEPS_BEFORE};
-use fmi_import::{AnyLibrary, FmiVersion, Log, Slave, ERROR, OK};
-use std::ffi::CString;
+use fmi_import::{AnyLibrary, FmiVersion, Log, SharedLibrary, Slave, ERROR, OK};
 use std::os::raw::{c_int, c_void};
 
 /// `fmi2EventInfo`.
@@ -28,29 +27,25 @@ macro_rules! fmi2_me_functions {
     ($($field:ident : $sym:literal : fn($($arg:ty),*) -> $ret:ty;)*) => {
         /// The FMI 2.0 Model Exchange functions (the importer resolves the Co-Simulation ones).
         pub struct Fmi2Me {
-            handle: *mut c_void,
             $(pub $field: unsafe extern "C" fn($($arg),*) -> $ret,)*
+            // Dropped after the functions, which point into it.
+            _lib: SharedLibrary,
         }
         impl Fmi2Me {
             fn load(kind: Kind) -> Fmi2Me {
                 let path = fmi_import::release_library(kind.crate_name());
-                let p = CString::new(path.to_string_lossy().as_bytes()).unwrap();
-                // SAFETY: dlopen of the FMU library (already loaded by the importer: a
-                // reference more).
-                let handle = unsafe { libc::dlopen(p.as_ptr(), libc::RTLD_NOW | libc::RTLD_LOCAL) };
-                assert!(!handle.is_null(), "dlopen {}", path.display());
+                // SAFETY: the FMU library (already loaded by the importer: a reference more).
+                let lib = unsafe { SharedLibrary::open(&path) }.unwrap();
                 Fmi2Me {
                     $($field: {
-                        let name = CString::new($sym).unwrap();
-                        // SAFETY: dlsym on a live handle.
-                        let f = unsafe { libc::dlsym(handle, name.as_ptr()) };
+                        let f = lib.symbol($sym);
                         assert!(!f.is_null(), "{kind:?}: {} is not exported", $sym);
                         // SAFETY: the symbol has the FMI 2.0 signature declared here.
                         unsafe {
                             std::mem::transmute::<*mut c_void, unsafe extern "C" fn($($arg),*) -> $ret>(f)
                         }
                     },)*
-                    handle,
+                    _lib: lib,
                 }
             }
         }
@@ -68,13 +63,6 @@ fmi2_me_functions! {
     get_event_indicators: "fmi2GetEventIndicators": fn(C, *mut f64, usize) -> c_int;
     get_continuous_states: "fmi2GetContinuousStates": fn(C, *mut f64, usize) -> c_int;
     get_nominals_of_continuous_states: "fmi2GetNominalsOfContinuousStates": fn(C, *mut f64, usize) -> c_int;
-}
-
-impl Drop for Fmi2Me {
-    fn drop(&mut self) {
-        // SAFETY: the handle of `load`; no instance outlives the MeLibrary that owns this.
-        unsafe { libc::dlclose(self.handle) };
-    }
 }
 
 /// The release library of an FMU, with its Model Exchange functions, in one FMI version.

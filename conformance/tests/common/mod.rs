@@ -426,9 +426,10 @@ pub fn messages(log: &Log) -> Vec<String> {
 }
 
 /// A logger that formats like a C master (fmpy's logger calls vsnprintf with the format and
-/// the arguments it is given): the message is whatever `snprintf(fmt, arg)` produces. On
-/// x86-64 System V the FMU's variadic call passes its first argument after the format in a
-/// register, exactly as this non-variadic callee receives it.
+/// the arguments it is given): the message is whatever `snprintf(fmt, arg)` produces (glibc's
+/// on Linux, msvcrt's on Windows). The FMU's variadic call passes its first argument after the
+/// format where this non-variadic callee receives it: a register on x86-64 System V and
+/// aarch64 Linux, the sixth argument's stack slot on Windows x64 (`fmi_import::LoggerFn`).
 pub unsafe extern "C" fn c_formatting_logger(
     env: *mut c_void,
     _name: *const c_char,
@@ -551,30 +552,87 @@ pub fn capture_stderr<T>(f: impl FnOnce() -> T) -> (T, String) {
         std::process::id(),
         std::thread::current().id()
     ));
-    let cpath = CString::new(path.to_string_lossy().as_bytes()).unwrap();
-    // SAFETY: plain POSIX calls on descriptors this function owns; fd 2 is restored before
-    // returning.
-    let (saved, file) = unsafe {
-        let saved = libc::dup(2);
-        let file = libc::open(
-            cpath.as_ptr(),
-            libc::O_CREAT | libc::O_TRUNC | libc::O_WRONLY,
-            0o600,
-        );
-        assert!(saved >= 0 && file >= 0);
-        libc::dup2(file, 2);
-        (saved, file)
-    };
+    let saved = stderr_redirect::to_file(&path);
     let r = f();
-    // SAFETY: as above.
-    unsafe {
-        libc::dup2(saved, 2);
-        libc::close(saved);
-        libc::close(file);
-    }
+    stderr_redirect::restore(saved);
     let text = std::fs::read_to_string(&path).unwrap_or_default();
     let _ = std::fs::remove_file(&path);
     (r, text)
+}
+
+/// Where the FMUs' standard error goes: file descriptor 2 on Linux, the process's standard
+/// error handle on Windows (what Rust's `eprintln!` writes to, looked up at each write).
+#[cfg(unix)]
+mod stderr_redirect {
+    use std::ffi::CString;
+    use std::os::raw::c_int;
+    use std::path::Path;
+
+    pub struct Saved {
+        saved: c_int,
+        file: c_int,
+    }
+
+    pub fn to_file(path: &Path) -> Saved {
+        let cpath = CString::new(path.to_string_lossy().as_bytes()).unwrap();
+        // SAFETY: plain POSIX calls on descriptors this module owns; `restore` puts fd 2 back.
+        unsafe {
+            let saved = libc::dup(2);
+            let file = libc::open(
+                cpath.as_ptr(),
+                libc::O_CREAT | libc::O_TRUNC | libc::O_WRONLY,
+                0o600,
+            );
+            assert!(saved >= 0 && file >= 0);
+            libc::dup2(file, 2);
+            Saved { saved, file }
+        }
+    }
+
+    pub fn restore(s: Saved) {
+        // SAFETY: the descriptors of `to_file`, each closed once.
+        unsafe {
+            libc::dup2(s.saved, 2);
+            libc::close(s.saved);
+            libc::close(s.file);
+        }
+    }
+}
+
+#[cfg(windows)]
+mod stderr_redirect {
+    use std::os::raw::c_void;
+    use std::os::windows::io::AsRawHandle;
+    use std::path::Path;
+
+    const STD_ERROR_HANDLE: u32 = -12i32 as u32;
+
+    #[link(name = "kernel32")]
+    extern "system" {
+        fn GetStdHandle(which: u32) -> *mut c_void;
+        fn SetStdHandle(which: u32, handle: *mut c_void) -> i32;
+    }
+
+    pub struct Saved {
+        saved: *mut c_void,
+        _file: std::fs::File,
+    }
+
+    pub fn to_file(path: &Path) -> Saved {
+        let file = std::fs::File::create(path).unwrap();
+        // SAFETY: swapping the process's standard error handle for an open file's; `restore`
+        // puts it back before the file closes.
+        unsafe {
+            let saved = GetStdHandle(STD_ERROR_HANDLE);
+            assert_ne!(SetStdHandle(STD_ERROR_HANDLE, file.as_raw_handle()), 0);
+            Saved { saved, _file: file }
+        }
+    }
+
+    pub fn restore(s: Saved) {
+        // SAFETY: the handle `to_file` saved.
+        unsafe { SetStdHandle(STD_ERROR_HANDLE, s.saved) };
+    }
 }
 
 pub fn c_string(p: *const c_char) -> String {
@@ -589,6 +647,13 @@ pub fn env_usize(name: &str, default: usize) -> usize {
         .ok()
         .and_then(|s| s.parse().ok())
         .unwrap_or(default)
+}
+
+/// True when running under qemu-user (scripts/test-platforms sets CONFORMANCE_EMULATED for the
+/// aarch64 run): the process's resident set is then mostly the emulator's translated code,
+/// which grows with every library loaded anew, so a bound on it measures qemu, not the FMU.
+pub fn under_qemu() -> bool {
+    std::env::var_os("CONFORMANCE_EMULATED").is_some_and(|v| v == "qemu")
 }
 
 /// True when running under valgrind (scripts/valgrind sets it): tests that exist only to bound
