@@ -3,6 +3,7 @@
 //! FMI 3.0 archive's page says so, lists FMI 3.0 types and `time`, and adds a generated fmpy
 //! example for FMI 3.0 and how the hand-written FMI 2.0 text maps onto it.
 
+use crate::platform::Platform;
 use crate::ModelDescription;
 use fmi_export::{type_name, FmiVersion, VarType};
 
@@ -50,7 +51,7 @@ fmu.freeInstance()
 <p>Co-Simulation without Event Mode, from the same model code and the same model description as\n\
 the FMI 2.0 FMU <code>dist/{id}.fmu</code>: the same variables with the same value references,\n\
 as Float64, Int32, Boolean and String, plus the independent variable <code>time</code>\n\
-(value reference {time_vr}); its library is <code>binaries/x86_64-linux/{id}.so</code>. The text\n\
+(value reference {time_vr}); its libraries are those of the FMI 3.0 platform tuples (Platforms below). The text\n\
 below is shared with the FMI 2.0 FMU and uses FMI 2.0\n\
 names; in FMI 3.0 read <code>fmi3EnterInitializationMode(…, startTime, …)</code> for\n\
 <code>fmi2SetupExperiment</code> + <code>fmi2EnterInitializationMode</code>,\n\
@@ -113,7 +114,13 @@ FMU2Slave; on this FMU use <code>FMU3Slave</code> as in the FMI 3.0 example abov
 }
 
 /// The page of `version`'s archive.
-pub fn index_html(version: FmiVersion, md: &ModelDescription, xml: &str, fragment: &str) -> String {
+pub fn index_html(
+    version: FmiVersion,
+    md: &ModelDescription,
+    xml: &str,
+    fragment: &str,
+    platforms: &[Platform],
+) -> String {
     let mut rows = String::new();
     let time_vr = crate::time_value_reference(md);
     if version == FmiVersion::Fmi3 {
@@ -210,11 +217,30 @@ categories enables exactly those.</p>\n<table><tr><th>category</th><th>shows</th
     format!(
         "<!DOCTYPE html>\n<html><head><meta charset=\"utf-8\"><title>{name}</title>\n\
 <style>body{{font-family:sans-serif;max-width:60em;margin:2em auto}}table{{border-collapse:collapse}}td,th{{border:1px solid #999;padding:2px 6px}}</style></head>\n\
-<body><h1>{name}</h1><p>{desc}</p>\n<p>{standard}</p>\n{usage}{fragment}\n{categories}\
+<body><h1>{name}</h1><p>{desc}</p>\n<p>{standard}</p>\n{platforms}{usage}{fragment}\n{categories}\
 <h2>Variables</h2>\n<table><tr><th>name</th><th>vr</th><th>type</th><th>causality</th><th>variability</th><th>start</th><th>unit</th><th>description</th></tr>\n{rows}</table>\n{enums}</body></html>\n",
         name = escape(&md.model_name),
         desc = escape(&md.description),
+        platforms = platforms_html(version, &md.model_identifier, platforms),
     )
+}
+
+/// The binaries the archive carries, one line each.
+fn platforms_html(version: FmiVersion, id: &str, platforms: &[Platform]) -> String {
+    let mut out = String::from("<h2>Platforms</h2>\n<ul>\n");
+    for p in platforms {
+        out.push_str(&format!(
+            "<li>{}: <code>{}</code></li>\n",
+            p.description(),
+            p.archive_path(version, id)
+        ));
+    }
+    out.push_str(
+        "</ul>\n<p>One source, the same results on each (bit for bit, or the difference \
+stated in the project's README, with its cause). No macOS binary: there is no Apple linker or \
+SDK to build one with where these are built.</p>\n",
+    );
+    out
 }
 
 #[cfg(test)]
@@ -228,7 +254,7 @@ mod tests {
         ))
         .unwrap();
         let md = crate::parse(&xml).unwrap();
-        index_html(version, &md, &xml, "")
+        index_html(version, &md, &xml, "", &Platform::ALL)
     }
 
     #[test]

@@ -926,6 +926,7 @@ pub mod doc;
 pub mod dom;
 pub mod fmi3;
 pub mod package;
+pub mod platform;
 pub mod terminals;
 
 #[cfg(test)]

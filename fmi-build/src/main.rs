@@ -1,6 +1,8 @@
-//! `fmi-build package [--fmi3] [--icons <dir>] <ModelIdentifier> <shared object> <out.fmu>`:
-//! packages an FMU (FMI 2.0, or FMI 3.0 with `--fmi3`) from `modelDescription/<ModelIdentifier>.xml`
-//! and `.html` (paths relative to the workspace). With `--icons`, the directory's `icon.png`
+//! `fmi-build package [--fmi3] [--icons <dir>] [--binary <platform>=<library>]… <ModelIdentifier>
+//! <shared object> <out.fmu>`: packages an FMU (FMI 2.0, or FMI 3.0 with `--fmi3`) from
+//! `modelDescription/<ModelIdentifier>.xml` and `.html` (paths relative to the workspace), the
+//! shared object as the Linux x86-64 binary and each `--binary` (platform by its FMI 3.0 tuple,
+//! `x86_64-windows` or `aarch64-linux`) under the folder of that platform. With `--icons`, the directory's `icon.png`
 //! becomes the FMI 2.0 `model.png` / the FMI 3.0 `terminalsAndIcons/icon.png`; an FMI 3.0 FMU
 //! also gets `modelDescription/<ModelIdentifier>.terminalsAndIcons.xml` if there is one (checked
 //! against the description) and the terminal images it names, from the same directory.
@@ -10,7 +12,7 @@ use fmi_export::FmiVersion;
 
 fn usage() -> ! {
     eprintln!(
-        "usage: fmi-build package [--fmi3] [--icons <dir>] <ModelIdentifier> <shared object> <out.fmu>"
+        "usage: fmi-build package [--fmi3] [--icons <dir>] [--binary <platform>=<library>]... <ModelIdentifier> <shared object> <out.fmu>"
     );
     eprintln!("       fmi-build describe [--fmi3] <ModelIdentifier>");
     std::process::exit(2);
@@ -33,9 +35,27 @@ fn main() {
         Some(_) => usage(),
         None => None,
     };
+    let mut others = Vec::new();
+    while let Some(i) = args.iter().position(|a| a == "--binary") {
+        if i + 1 >= args.len() {
+            usage();
+        }
+        args.remove(i);
+        let spec = args.remove(i);
+        let Some((tuple, path)) = spec.split_once('=') else {
+            usage()
+        };
+        match fmi_build::platform::Platform::from_tuple(tuple) {
+            Ok(p) => others.push((p, std::path::PathBuf::from(path))),
+            Err(e) => {
+                eprintln!("fmi-build: --binary: {e}");
+                std::process::exit(2);
+            }
+        }
+    }
     let (command, n) = match args.first().map(String::as_str) {
         Some("package") => ("package", 4),
-        Some("describe") if icons.is_none() => ("describe", 2),
+        Some("describe") if icons.is_none() && others.is_empty() => ("describe", 2),
         _ => usage(),
     };
     if args.len() != n {
@@ -60,11 +80,15 @@ fn main() {
                 icons: icons.as_deref(),
                 terminals_xml: terminals.as_deref(),
             };
+            let native = (fmi_build::platform::Platform::X86_64Linux, args[2].as_ref());
+            let binaries: Vec<fmi_build::package::Binary> = std::iter::once(native)
+                .chain(others.iter().map(|(p, path)| (*p, path.as_path())))
+                .collect();
             fmi_build::package::package(
                 version,
                 &xml,
                 &read("html"),
-                args[2].as_ref(),
+                &binaries,
                 &graphics,
                 args[3].as_ref(),
             )

@@ -1,18 +1,11 @@
 //! Packaging of an `.fmu` archive with the `zip` crate, FMI 2.0 or FMI 3.0 layout, from the
-//! one source XML and the one shared object (which exports both ABIs).
+//! one source XML and one shared library per platform (each exports both ABIs).
 
+use crate::platform::Platform;
 use fmi_export::FmiVersion;
 use std::io::Write;
 use std::path::Path;
 use zip::write::SimpleFileOptions;
-
-/// The platform directory under `binaries/` of `version`'s archive.
-pub fn platform(version: FmiVersion) -> &'static str {
-    match version {
-        FmiVersion::Fmi2 => "linux64",
-        FmiVersion::Fmi3 => "x86_64-linux",
-    }
-}
 
 /// The packaged `modelDescription.xml` of `version` (GUID substituted).
 pub fn model_description(version: FmiVersion, source_xml: &str) -> Result<String, String> {
@@ -81,23 +74,41 @@ pub fn graphics_entries(
     Ok(out)
 }
 
-/// Writes `out` with `modelDescription.xml`, `binaries/<platform>/<id>.so`,
-/// `documentation/index.html` and the entries of `graphics` ([`graphics_entries`]). Entries
-/// carry a fixed timestamp so builds are reproducible.
+/// One binary of the archive: the platform and the shared library built for it.
+pub type Binary<'a> = (Platform, &'a Path);
+
+/// Writes `out` with `modelDescription.xml`, `binaries/<platform>/<id>.<so|dll>` for each of
+/// `binaries` (one per platform, at least one), `documentation/index.html` and the entries of
+/// `graphics` ([`graphics_entries`]). Entries carry a fixed timestamp so builds are
+/// reproducible.
 pub fn package(
     version: FmiVersion,
     source_xml: &str,
     doc_fragment: &str,
-    shared_object: &Path,
+    binaries: &[Binary],
     graphics: &Graphics,
     out: &Path,
 ) -> Result<(), String> {
     let md = crate::parse(source_xml)?;
+    let platforms: Vec<Platform> = binaries.iter().map(|b| b.0).collect();
+    if platforms.is_empty() {
+        return Err("no binary to package".into());
+    }
+    if let Some(p) = (1..platforms.len()).find_map(|i| {
+        platforms[..i]
+            .contains(&platforms[i])
+            .then_some(platforms[i])
+    }) {
+        return Err(format!("two binaries for {}", p.tuple()));
+    }
     let extra = graphics_entries(version, &md, graphics)?;
     let xml = model_description(version, source_xml)?;
-    let so =
-        std::fs::read(shared_object).map_err(|e| format!("{}: {e}", shared_object.display()))?;
-    let html = crate::doc::index_html(version, &md, source_xml, doc_fragment);
+    let mut libraries = Vec::new();
+    for (platform, path) in binaries {
+        let data = std::fs::read(path).map_err(|e| format!("{}: {e}", path.display()))?;
+        libraries.push((platform.archive_path(version, &md.model_identifier), data));
+    }
+    let html = crate::doc::index_html(version, &md, source_xml, doc_fragment, &platforms);
     if let Some(dir) = out.parent() {
         std::fs::create_dir_all(dir).map_err(|e| format!("{}: {e}", dir.display()))?;
     }
@@ -106,18 +117,16 @@ pub fn package(
     let opts = SimpleFileOptions::default()
         .compression_method(zip::CompressionMethod::Deflated)
         .last_modified_time(zip::DateTime::default());
-    let entries: Vec<(String, &[u8], u32)> = [
-        ("modelDescription.xml".into(), xml.as_bytes(), 0o644),
-        (
-            format!("binaries/{}/{}.so", platform(version), md.model_identifier),
-            &so[..],
-            0o755,
-        ),
-        ("documentation/index.html".into(), html.as_bytes(), 0o644),
-    ]
-    .into_iter()
-    .chain(extra.iter().map(|(n, d)| (n.clone(), &d[..], 0o644)))
-    .collect();
+    let entries: Vec<(String, &[u8], u32)> =
+        std::iter::once(("modelDescription.xml".into(), xml.as_bytes(), 0o644))
+            .chain(libraries.iter().map(|(n, d)| (n.clone(), &d[..], 0o755)))
+            .chain(std::iter::once((
+                "documentation/index.html".into(),
+                html.as_bytes(),
+                0o644,
+            )))
+            .chain(extra.iter().map(|(n, d)| (n.clone(), &d[..], 0o644)))
+            .collect();
     for (name, data, mode) in entries {
         zip.start_file(name.clone(), opts.unix_permissions(mode))
             .map_err(|e| format!("{name}: {e}"))?;
@@ -221,7 +230,8 @@ mod tests {
         };
         let source = crate::source_xml("ThreePhaseSource");
         let out = dir.join("out.fmu");
-        package(FmiVersion::Fmi3, &source, "", &so, &g, &out).unwrap();
+        let native = [(Platform::X86_64Linux, so.as_path())];
+        package(FmiVersion::Fmi3, &source, "", &native, &g, &out).unwrap();
         let mut zip = zip::ZipArchive::new(std::fs::File::open(&out).unwrap()).unwrap();
         let mut text = String::new();
         zip.by_name(crate::terminals::ARCHIVE_PATH)
@@ -236,10 +246,67 @@ mod tests {
             .unwrap();
         assert_eq!(icon, PNG_1X1);
         assert!(zip.by_name("modelDescription.xml").is_ok());
-        package(FmiVersion::Fmi2, &source, "", &so, &g, &out).unwrap();
+        package(FmiVersion::Fmi2, &source, "", &native, &g, &out).unwrap();
         let mut zip = zip::ZipArchive::new(std::fs::File::open(&out).unwrap()).unwrap();
         assert!(zip.by_name("model.png").is_ok());
         assert!(zip.by_name(crate::terminals::ARCHIVE_PATH).is_err());
+        std::fs::remove_dir_all(&dir).unwrap();
+    }
+
+    #[test]
+    fn each_platform_binary_goes_to_its_folder_and_the_page_lists_them() {
+        let dir = icons("platforms");
+        let (so, dll) = (dir.join("a.so"), dir.join("a.dll"));
+        std::fs::write(&so, b"linux").unwrap();
+        std::fs::write(&dll, b"windows").unwrap();
+        let source = crate::source_xml("ThreePhaseSource");
+        let out = dir.join("out.fmu");
+        let all = [
+            (Platform::X86_64Linux, so.as_path()),
+            (Platform::X86_64Windows, dll.as_path()),
+            (Platform::Aarch64Linux, so.as_path()),
+        ];
+        for (version, win) in [
+            (FmiVersion::Fmi2, "binaries/win64/ThreePhaseSource.dll"),
+            (
+                FmiVersion::Fmi3,
+                "binaries/x86_64-windows/ThreePhaseSource.dll",
+            ),
+        ] {
+            package(version, &source, "", &all, &Graphics::default(), &out).unwrap();
+            let mut zip = zip::ZipArchive::new(std::fs::File::open(&out).unwrap()).unwrap();
+            let mut data = Vec::new();
+            zip.by_name(win).unwrap().read_to_end(&mut data).unwrap();
+            assert_eq!(data, b"windows");
+            assert!(zip
+                .by_name("binaries/aarch64-linux/ThreePhaseSource.so")
+                .is_ok());
+            let mut page = String::new();
+            zip.by_name("documentation/index.html")
+                .unwrap()
+                .read_to_string(&mut page)
+                .unwrap();
+            assert!(page.contains(win) && page.contains("Windows x64"), "{page}");
+        }
+        let twice = [all[0], all[0]];
+        let e = package(
+            FmiVersion::Fmi2,
+            &source,
+            "",
+            &twice,
+            &Graphics::default(),
+            &out,
+        );
+        assert_eq!(e.unwrap_err(), "two binaries for x86_64-linux");
+        let e = package(
+            FmiVersion::Fmi2,
+            &source,
+            "",
+            &[],
+            &Graphics::default(),
+            &out,
+        );
+        assert_eq!(e.unwrap_err(), "no binary to package");
         std::fs::remove_dir_all(&dir).unwrap();
     }
 }
