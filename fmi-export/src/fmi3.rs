@@ -619,12 +619,17 @@ pub unsafe fn do_step<M: CoSimModel>(
     unsafe {
         with::<M>(c, "fmi3DoStep", |inst| {
             inst.log_call(|| format!("fmi3DoStep: t = {t}, h = {h}"));
-            let s = inst.do_step(t, h);
+            // Written before the step as well, so that a master reads defined values even
+            // when the step does not return normally (a panic caught by the layer).
             for flag in [event_handling_needed, terminate_simulation, early_return] {
                 if !flag.is_null() {
                     *flag = false;
                 }
             }
+            if !last_successful_time.is_null() {
+                *last_successful_time = inst.time();
+            }
+            let s = inst.do_step(t, h);
             if !last_successful_time.is_null() {
                 *last_successful_time = inst.time();
             }
