@@ -7,7 +7,11 @@ FMI-CROSS-CHECK-RULES.md, version 4.1, §9.1.4-9.1.5 and Appendix B) ask of an e
 
 - <platform>: `linux64` for FMI 2.0, the rules' platform name and the FMU's own binaries/linux64;
   `x86_64-linux` for FMI 3.0, the FMI 3.0 platform tuple and the FMU's binaries/x86_64-linux (the
-  rules list FMI 1.0 and 2.0 only).
+  rules list FMI 1.0 and 2.0 only). The same directory again under each other platform whose
+  binary the FMU carries and the rules name: `win64` for FMI 2.0 (the rules have no aarch64
+  name), `x86_64-windows` and `aarch64-linux` for FMI 3.0. The references are computed with the
+  native binary; scripts/test-platforms replays them with the Windows and ARM binaries (under
+  Wine and qemu-user) and finds them bit for bit, or states the difference (its README).
 - <tool>/<tool version>: `deltasigma-drive` (the modelDescription's generationTool) and the
   Cargo workspace version, so that `dist/cross-check` is a drop-in for a fork of the cross-check
   repository and fmpy's validator (`fmpy.cross_check.validate_vendor_repo`) runs on it unchanged.
@@ -48,13 +52,16 @@ import pathlib
 import re
 import shutil
 import sys
+import zipfile
 
 import numpy as np
 
 from .fmu import DIST, ROOT, Port, fmu_file, fmu_names, get_values, initialize, open_fmu
 
 TOOL = "deltasigma-drive"
-PLATFORMS = {"2.0": "linux64", "3.0": "x86_64-linux"}
+#: the platform directories of each FMI version, the native one (where the references are
+#: computed) first
+PLATFORMS = {"2.0": ("linux64", "win64"), "3.0": ("x86_64-linux", "x86_64-windows", "aarch64-linux")}
 #: co-simulation: a master on the grid of `_ref.opt` with the inputs of `_in.csv` reproduces
 #: `_ref.csv` bit for bit (the FMUs are deterministic and the CSV round trip is exact)
 CS_RTOL = 0.0
@@ -253,9 +260,33 @@ def reference_me(ff, scn, inputs=None, substeps=ME_SUBSTEPS):
 
 # ---- the directories ----------------------------------------------------------------------
 
-def model_dir(out, fmi_version, fmi_type, name, version=None):
-    return (pathlib.Path(out) / "fmus" / fmi_version / fmi_type / PLATFORMS[fmi_version] / TOOL
-            / (version or tool_version()) / name)
+def model_dir(out, fmi_version, fmi_type, name, version=None, platform=None):
+    """The directory of one FMU (the native platform's unless `platform`)."""
+    return (pathlib.Path(out) / "fmus" / fmi_version / fmi_type / (platform or PLATFORMS[fmi_version][0])
+            / TOOL / (version or tool_version()) / name)
+
+
+def carried_platforms(ff, fmi_version):
+    """The platform directories of `fmi_version` besides the native one whose binary the FMU
+    carries."""
+    with zipfile.ZipFile(ff.path) as z:
+        folders = {n.split("/")[1] for n in z.namelist() if n.startswith("binaries/") and n.count("/") == 2}
+    return [p for p in PLATFORMS[fmi_version][1:] if p in folders]
+
+
+def copy_to_platform(d, platform):
+    """The native directory `d` under another platform, its README saying where the references
+    come from."""
+    target = d.parents[3] / platform / d.relative_to(d.parents[3]).relative_to(d.parts[-4])
+    shutil.rmtree(target, ignore_errors=True)
+    shutil.copytree(d, target)
+    native = d.parts[-4]
+    with open(target / "README.md", "a", encoding="utf-8") as f:
+        f.write(f"\nThe references are the {native} binary's; scripts/test-platforms replays the FMI 2.0 "
+                f"co-simulation scenario with this platform's binary of the same FMU (under Wine or "
+                f"qemu-user) and compares it bit for bit; the project's README (Platforms) states "
+                f"any difference and its cause.\n")
+    return target
 
 
 def rel_tol(scn, fmi_type):
@@ -376,7 +407,10 @@ def build(dist=DIST, out=None, names=None):
         for fmi3 in (False, True):
             ff = open_fmu(str(fmu_file(name, dist, fmi3=fmi3)))
             for fmi_type in fmi_types(ff):
-                written.append(write_model(out, ff, SCENARIOS[name], fmi_type))
+                d = write_model(out, ff, SCENARIOS[name], fmi_type)
+                written.append(d)
+                for platform in carried_platforms(ff, "3.0" if fmi3 else "2.0"):
+                    written.append(copy_to_platform(d, platform))
     return written
 
 

@@ -11,6 +11,7 @@ import dataclasses
 import filecmp
 import functools
 import shutil
+import zipfile
 
 import numpy as np
 import pytest
@@ -227,3 +228,27 @@ def test_me_checks_can_fail():
     bent = ref.copy()
     bent["torque"][1000] += 2 * cc.ME_RTOL * np.ptp(ref["torque"])
     assert "torque at t = 0.2" in mismatch(res, bent, cc.ME_RTOL)
+
+
+@pytest.mark.parametrize("version,fmi3", VERSIONS)
+@pytest.mark.parametrize("name", MODELS)
+def test_each_carried_platform_has_the_native_directory(name, version, fmi3):
+    """win64 (FMI 2.0), x86_64-windows and aarch64-linux (FMI 3.0) where the FMU carries that
+    binary: the native directory's files, the README saying where the references come from."""
+    ff = open_fmu(str(fmu_file(name, fmi3=fmi3)))
+    with zipfile.ZipFile(ff.path) as z:
+        if not any(n.startswith(("binaries/win64/", "binaries/x86_64-windows/")) for n in z.namelist()):
+            pytest.skip("native binaries only (no cross toolchain where the FMUs were built)")
+    carried = cc.carried_platforms(ff, version)
+    assert carried == list(cc.PLATFORMS[version][1:])
+    for fmi_type in cc.fmi_types(ff):
+        native = directory(version, fmi_type, name)
+        for platform in carried:
+            d = cc.model_dir(OUT, version, fmi_type, name, platform=platform)
+            files = sorted(f.name for f in native.iterdir())
+            assert sorted(f.name for f in d.iterdir()) == files
+            for f in files:
+                if f != "README.md":
+                    assert (d / f).read_bytes() == (native / f).read_bytes(), f"{d / f}"
+            readme = (d / "README.md").read_text()
+            assert readme.startswith((native / "README.md").read_text()) and "scripts/test-platforms" in readme

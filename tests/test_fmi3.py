@@ -118,10 +118,15 @@ def test_same_variables_value_references_and_binary_as_fmi2(name):
         (md2.defaultExperiment.stepSize, md2.defaultExperiment.stopTime)
     with zipfile.ZipFile(fmu_path(name, 2)) as z2, zipfile.ZipFile(fmu_path(name, 3)) as z3:
         # (terminalsAndIcons/: tests/test_icons.py)
+        # each FMI 2.0 platform folder has its FMI 3.0 tuple (tests/test_platforms.py: which ones)
+        binaries2 = [n for n in z2.namelist() if n.startswith("binaries/")]
+        binaries3 = {n: n.replace("/linux64/", "/x86_64-linux/").replace("/win64/", "/x86_64-windows/")
+                     for n in binaries2}
+        assert f"binaries/x86_64-linux/{name}.so" in binaries3.values()
         assert {n for n in z3.namelist() if not n.startswith("terminalsAndIcons/")} == \
-            {"modelDescription.xml", f"binaries/x86_64-linux/{name}.so", "documentation/index.html"}
-        assert z3.read(f"binaries/x86_64-linux/{name}.so") == z2.read(f"binaries/linux64/{name}.so"), \
-            "one binary of the same model code serves both versions"
+            {"modelDescription.xml", "documentation/index.html", *binaries3.values()}
+        for n2, n3 in binaries3.items():
+            assert z3.read(n3) == z2.read(n2), f"{n3}: one binary of the same model code serves both versions"
         xml2 = z2.read("modelDescription.xml").decode()
         xml3 = z3.read("modelDescription.xml").decode()
         page = z3.read("documentation/index.html").decode()
