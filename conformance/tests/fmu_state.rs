@@ -289,10 +289,25 @@ fn a_forged_payload_with_a_valid_checksum_is_refused_or_restored_consistently() 
             let mut b = bytes.clone();
             b[i] ^= 0x5a;
             reseal(&mut b);
-            let Ok(st) = inst.deserialize(&b) else {
-                panic!("{kind:?} byte {i}: the envelope is valid")
-            };
+            // DeSerialize checks the contents as SetFMUstate would: it may refuse already.
             let before = log.lock().unwrap().len();
+            let st = match inst.deserialize(&b) {
+                Ok(st) => st,
+                Err(s) => {
+                    assert_eq!(s, ERROR, "{kind:?} byte {i}");
+                    let prefix = format!("{}: ", v.name("fmi2DeSerializeFMUstate"));
+                    assert!(
+                        log.lock().unwrap()[before..]
+                            .iter()
+                            .any(|e| e.status == ERROR && e.message.starts_with(&prefix)),
+                        "{v:?} {kind:?} byte {i}: {:?}",
+                        messages(&log)
+                    );
+                    refused += 1;
+                    assert_eq!(inst.reset(), OK);
+                    continue;
+                }
+            };
             match inst.set_state(&st) {
                 OK => {
                     accepted += 1;
@@ -406,4 +421,161 @@ fn string_vars(kind: Kind) -> Vec<u32> {
         .filter(|v| v.ty == fmi_export::VarType::String)
         .map(|v| v.vr)
         .collect()
+}
+
+/// A state saved by an FMI 3.0 Co-Simulation instance with block ports (samples_per_step =
+/// 10, in Instantiated) is refused, at fmi*DeSerializeFMUState already and naming why, by an instance that has
+/// no block ports: FMI 2.0 (Co-Simulation and Model Exchange) and FMI 3.0 Model Exchange. It
+/// would leave them with scalar inputs replaced by blocks they cannot set. Another FMI 3.0
+/// Co-Simulation instance takes it.
+#[test]
+fn a_state_with_block_ports_is_refused_where_there_are_none() {
+    use fmu_motor::md::vr;
+    let kind = Kind::motor();
+    let path = fmi_import::release_library(kind.crate_name());
+    let lib3 = fmi_import::fmi3::Library::load(&path).unwrap();
+    let (cs, _) = lib3.instantiate("blocks", kind.guid(), false);
+    let cs = cs.unwrap();
+    assert_eq!(cs.enter_configuration_mode(), OK);
+    assert_eq!(cs.set_uint64(&[vr::SAMPLES_PER_STEP], &[10]), OK);
+    assert_eq!(cs.exit_configuration_mode(), OK);
+    // Saved in Instantiated: a state any interface's instance could otherwise take.
+    let s = cs.get_state().unwrap();
+    let bytes = cs.serialize(&s).unwrap();
+    assert_eq!(cs.free_state(s), OK);
+    let (other, _) = lib3.instantiate("other", kind.guid(), false);
+    assert_eq!(
+        other.unwrap().deserialize(&bytes).map(|_| ()).err(),
+        None,
+        "FMI 3.0 CS takes it"
+    );
+    let lib2 = fmi_import::Library::load(&path).unwrap();
+    let me3 = lib3.instantiate_model_exchange("me3", kind.guid(), false);
+    let cases: Vec<(Box<dyn Slave>, fmi_import::Log, &str)> = vec![
+        {
+            let (i, log) = lib2.instantiate("cs2", kind.guid(), false);
+            (
+                Box::new(i.unwrap()),
+                log,
+                "this FMI 2.0 instance has no block ports",
+            )
+        },
+        {
+            let (i, log) = lib2.instantiate_raw("me2", 0, kind.guid(), false);
+            (
+                Box::new(i.unwrap()),
+                log,
+                "this FMI 2.0 instance has no block ports",
+            )
+        },
+        (
+            Box::new(me3.0.unwrap()),
+            me3.1,
+            "Model Exchange has no steps to divide",
+        ),
+    ];
+    for (inst, log, why) in cases {
+        let (st, p) = inst.deserialize_raw(&bytes);
+        let last = last_message(&log);
+        assert_eq!((st, p.is_null()), (ERROR, true), "{last}");
+        assert!(
+            last.starts_with(&inst.fname("fmi2DeSerializeFMUstate"))
+                && last.contains("samples_per_step = 10")
+                && last.contains(why),
+            "{last}"
+        );
+        // Still usable: its scalar inputs are its own.
+        inst.initialize();
+        assert_eq!(
+            inst.set_real(&[vr::V_A], &[10.0]),
+            OK,
+            "{:?}",
+            messages(&log)
+        );
+    }
+}
+
+/// The text of the last message logged.
+fn last_message(log: &fmi_import::Log) -> String {
+    log.lock()
+        .unwrap()
+        .last()
+        .map(|e| e.message.clone())
+        .unwrap_or_default()
+}
+
+/// Where in the payload the header fields are: dirty (1 byte), phase (i32), time, start time.
+fn payload_start(kind: Kind) -> usize {
+    8 + 4 + 8 + kind.guid().len() + 8
+}
+
+/// States forged with a recomputed checksum in fields that the setters and initialization
+/// validate: a non-finite time or start time, a phase code beyond a byte (258 would read as
+/// 2 if truncated), a parameter set to NaN, a parameter outside its domain once initialized.
+/// Each is refused at fmi*DeSerializeFMUState naming the field; the instance is unchanged.
+#[test]
+fn forged_states_are_validated_field_by_field() {
+    for (kind, v, lib) in all() {
+        let (inst, log) = lib.instantiate("forged", kind.guid(), false);
+        let inst = &*inst.unwrap();
+        let bytes = saved_bytes(kind, inst); // in Step Mode
+        let p = payload_start(kind);
+        let first_parameter = kind
+            .variables()
+            .iter()
+            .take_while(|x| x.ty == fmi_export::VarType::Real)
+            .position(|x| x.causality == fmi_export::Causality::Parameter && x.min.is_some());
+        let mut forgeries: Vec<(String, Vec<u8>, String)> = Vec::new();
+        for (what, at, value) in [
+            ("time NaN", p + 5, f64::NAN),
+            ("time inf", p + 5, f64::INFINITY),
+            ("start time -inf", p + 13, f64::NEG_INFINITY),
+        ] {
+            let mut b = bytes.clone();
+            b[at..at + 8].copy_from_slice(&value.to_le_bytes());
+            forgeries.push((what.into(), b, "(both must be finite)".into()));
+        }
+        let mut b = bytes.clone();
+        b[p + 1..p + 5].copy_from_slice(&258i32.to_le_bytes());
+        forgeries.push(("phase 258".into(), b, "phase code 258".into()));
+        // The leading Real variables are 8 bytes each from p + 21 on.
+        if let Some(k) = first_parameter {
+            let var = &kind.variables()[k];
+            for (what, value, expect) in [
+                (
+                    "NaN",
+                    f64::NAN,
+                    format!("{} = NaN (must be finite", var.name),
+                ),
+                (
+                    "below its min",
+                    var.min.unwrap() - 1.0,
+                    format!("{} = ", var.name),
+                ),
+            ] {
+                let mut b = bytes.clone();
+                let at = p + 21 + 8 * k;
+                b[at..at + 8].copy_from_slice(&value.to_le_bytes());
+                forgeries.push((format!("{} {what}", var.name), b, expect));
+            }
+        }
+        for (what, mut b, expect) in forgeries {
+            reseal(&mut b);
+            let (st, s) = inst.deserialize_raw(&b);
+            let last = last_message(&log);
+            assert_eq!(
+                (st, s.is_null()),
+                (ERROR, true),
+                "{v:?} {kind:?} {what}: {last}"
+            );
+            assert!(
+                last.starts_with(&v.name("fmi2DeSerializeFMUstate")) && last.contains(&expect),
+                "{v:?} {kind:?} {what}: expected {expect:?} in {last:?}"
+            );
+        }
+        // The genuine state still restores, and the instance steps on.
+        let s = inst.deserialize(&bytes).unwrap();
+        assert_eq!(inst.set_state(&s), OK);
+        assert_eq!(inst.free_state(s), OK);
+    }
 }

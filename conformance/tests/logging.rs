@@ -314,3 +314,193 @@ fn warnings_are_logged_as_warnings_in(v: FmiVersion) {
         (WARNING, "logStatusWarning")
     );
 }
+
+/// What a re-entering logger does when it gets its first message of a call.
+#[derive(Clone, Copy, PartialEq, Debug)]
+enum Reentry {
+    Reset,
+    Free,
+}
+
+/// The environment of a logger that calls back into the instance that is logging.
+struct ReentrantEnv {
+    fmi2: Option<*const fmi_import::Functions>,
+    fmi3: Option<*const fmi_import::fmi3::Functions>,
+    instance: std::cell::Cell<*mut std::ffi::c_void>,
+    action: Reentry,
+    /// The status of the call the logger made, once it made it.
+    reentered: std::cell::Cell<Option<i32>>,
+    messages: std::cell::RefCell<Vec<String>>,
+}
+
+impl ReentrantEnv {
+    /// Records `message`; on the first one while armed, calls back into the instance.
+    fn receive(&self, message: String) {
+        self.messages.borrow_mut().push(message);
+        let c = self.instance.get();
+        if c.is_null() || self.reentered.get().is_some() {
+            return;
+        }
+        self.reentered.set(Some(-1));
+        // SAFETY: the functions of the loaded library and the instance that is logging; the
+        // point is to call back into it from inside its own call.
+        let status = unsafe {
+            match (self.fmi2, self.fmi3, self.action) {
+                (Some(f), _, Reentry::Reset) => ((*f).reset)(c),
+                (Some(f), _, Reentry::Free) => {
+                    ((*f).free_instance)(c);
+                    -2
+                }
+                (_, Some(f), Reentry::Reset) => ((*f).reset)(c),
+                (_, Some(f), Reentry::Free) => {
+                    ((*f).free_instance)(c);
+                    -2
+                }
+                _ => unreachable!(),
+            }
+        };
+        self.reentered.set(Some(status));
+    }
+}
+
+unsafe extern "C" fn reentrant_logger2(
+    env: *mut std::ffi::c_void,
+    _name: *const c_char,
+    _status: std::os::raw::c_int,
+    _category: *const c_char,
+    _fmt: *const c_char,
+    arg: *const c_char,
+) {
+    // SAFETY: env is the ReentrantEnv of the test; the message is the "%s" argument.
+    unsafe { (*(env as *const ReentrantEnv)).receive(c_string(arg)) }
+}
+
+unsafe extern "C" fn reentrant_logger3(
+    env: *mut std::ffi::c_void,
+    _status: std::os::raw::c_int,
+    _category: *const c_char,
+    message: *const c_char,
+) {
+    // SAFETY: env is the ReentrantEnv of the test.
+    unsafe { (*(env as *const ReentrantEnv)).receive(c_string(message)) }
+}
+
+/// A logger that calls fmi*Reset or fmi*FreeInstance on the instance while it receives the
+/// source's initialization message: the inner call is refused with an error naming both calls,
+/// the outer call completes as if nothing had happened (the instance in Step Mode, stepping
+/// right), and the instance is freed normally afterwards.
+#[test]
+fn a_logger_calling_back_into_its_instance_is_refused_and_the_call_completes() {
+    let kind = Kind::named("ThreePhaseSource");
+    let v_a = kind.vr("v_a");
+    for action in [Reentry::Reset, Reentry::Free] {
+        for version in VERSIONS {
+            let lib = kind.load_as(version);
+            let env = ReentrantEnv {
+                fmi2: lib.fmi2().map(|l| &l.f as *const _),
+                fmi3: lib.fmi3().map(|l| &l.f as *const _),
+                instance: std::cell::Cell::new(std::ptr::null_mut()),
+                action,
+                reentered: std::cell::Cell::new(None),
+                messages: Default::default(),
+            };
+            let env_ptr = &env as *const ReentrantEnv as *mut std::ffi::c_void;
+            let (name, guid) = (c"reentry", std::ffi::CString::new(kind.guid()).unwrap());
+            let callbacks = fmi_import::CallbackFunctions {
+                logger: Some(reentrant_logger2),
+                allocate_memory: None,
+                free_memory: None,
+                step_finished: None,
+                component_environment: env_ptr,
+            };
+            // SAFETY: valid strings and callbacks that outlive the instance.
+            let c = unsafe {
+                match (lib.fmi2(), lib.fmi3()) {
+                    (Some(l), _) => (l.f.instantiate)(
+                        name.as_ptr(),
+                        1,
+                        guid.as_ptr(),
+                        c"file:///x".as_ptr(),
+                        &callbacks,
+                        0,
+                        1,
+                    ),
+                    (_, Some(l)) => (l.f.instantiate_co_simulation)(
+                        name.as_ptr(),
+                        guid.as_ptr(),
+                        c"file:///x".as_ptr(),
+                        0,
+                        1,
+                        0,
+                        0,
+                        null(),
+                        0,
+                        env_ptr,
+                        Some(reentrant_logger3),
+                        None,
+                    ),
+                    _ => unreachable!(),
+                }
+            };
+            assert!(!c.is_null());
+            env.instance.set(c);
+            let what = format!("{version:?} {action:?}");
+            // SAFETY: a live instance; the calls of an initialization and a step.
+            let (init, step, values) = unsafe {
+                match (lib.fmi2(), lib.fmi3()) {
+                    (Some(l), _) => {
+                        assert_eq!((l.f.setup_experiment)(c, 0, 0.0, 0.0, 0, 0.0), OK);
+                        assert_eq!((l.f.enter_initialization_mode)(c), OK);
+                        let init = (l.f.exit_initialization_mode)(c);
+                        let step = (l.f.do_step)(c, 0.0, 1e-3, 1);
+                        let mut v = [0.0];
+                        assert_eq!((l.f.get_real)(c, &v_a, 1, v.as_mut_ptr()), OK);
+                        env.instance.set(std::ptr::null_mut());
+                        (l.f.free_instance)(c);
+                        (init, step, v[0])
+                    }
+                    (_, Some(l)) => {
+                        assert_eq!((l.f.enter_initialization_mode)(c, 0, 0.0, 0.0, 0, 0.0), OK);
+                        let init = (l.f.exit_initialization_mode)(c);
+                        let (mut a, mut b, mut e, mut last) = (0u8, 0u8, 0u8, 0.0);
+                        let step =
+                            (l.f.do_step)(c, 0.0, 1e-3, 1, &mut a, &mut b, &mut e, &mut last);
+                        let mut v = [0.0];
+                        assert_eq!((l.f.get_float64)(c, &v_a, 1, v.as_mut_ptr(), 1), OK);
+                        env.instance.set(std::ptr::null_mut());
+                        (l.f.free_instance)(c);
+                        (init, step, v[0])
+                    }
+                    _ => unreachable!(),
+                }
+            };
+            let messages = env.messages.borrow();
+            assert_eq!((init, step), (OK, OK), "{what}: {messages:?}");
+            // 192 V cos(2π 50 Hz · 1 ms): the step ran on the initialized, un-reset model.
+            assert!(
+                (values - 192.0 * (2.0 * std::f64::consts::PI * 0.05).cos()).abs() < 1e-9,
+                "{what}: v_a = {values}"
+            );
+            let inner = match (version, action) {
+                (FmiVersion::Fmi2, Reentry::Reset) => "fmi2Reset",
+                (FmiVersion::Fmi2, Reentry::Free) => "fmi2FreeInstance",
+                (FmiVersion::Fmi3, Reentry::Reset) => "fmi3Reset",
+                (FmiVersion::Fmi3, Reentry::Free) => "fmi3FreeInstance",
+            };
+            let outer = if version == FmiVersion::Fmi2 {
+                "fmi2ExitInitializationMode"
+            } else {
+                "fmi3ExitInitializationMode"
+            };
+            if action == Reentry::Reset {
+                assert_eq!(env.reentered.get(), Some(ERROR), "{what}");
+            }
+            assert!(
+                messages.iter().any(|m| m.starts_with(&format!(
+                    "{inner}: called from inside a callback of {outer} on the same instance"
+                ))),
+                "{what}: {messages:?}"
+            );
+        }
+    }
+}

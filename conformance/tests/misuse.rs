@@ -2026,3 +2026,64 @@ fn fmi3_null_arrays_and_wrong_value_counts_are_refused() {
         );
     }
 }
+
+/// A count mismatch over a million value references of a block port: one error whose message
+/// names the first ten and counts the rest, not one line of megabytes naming every entry.
+#[test]
+fn a_count_error_over_a_million_value_references_lists_ten_of_them() {
+    use fmu_motor::md::vr;
+    let kind = Kind::motor();
+    let lib =
+        fmi_import::fmi3::Library::load(&fmi_import::release_library(kind.crate_name())).unwrap();
+    let (inst, log) = lib.instantiate("many", kind.guid(), false);
+    let inst = inst.unwrap();
+    assert_eq!(inst.enter_init(), OK);
+    assert_eq!(inst.exit_init(), OK);
+    let n = if under_valgrind() { 1 << 12 } else { 1 << 20 };
+    let vrs = vec![vr::V_A_BLOCK; n];
+    assert_eq!(inst.get_float64s(&vrs, 7).err(), Some(ERROR));
+    let message = log.lock().unwrap().last().unwrap().message.clone();
+    assert!(
+        message.len() < 1000,
+        "{} bytes: {}…",
+        message.len(),
+        &message[..200]
+    );
+    assert!(
+        message.starts_with("fmi3GetFloat64: nValues = 7, but the")
+            && message.contains(&format!("… and {} more", n - 10)),
+        "{message}"
+    );
+}
+
+/// ThreePhaseSource's sample_period is used only with samples_per_step > 1: with N = 1 any
+/// finite value, 0 among them, initializes (it is unused); with N = 10, 0 is refused at
+/// initialization, naming the variable and why.
+#[test]
+fn the_source_sample_period_is_checked_only_where_it_is_used() {
+    use fmu_source::md::vr;
+    let kind = Kind::named("ThreePhaseSource");
+    let lib =
+        fmi_import::fmi3::Library::load(&fmi_import::release_library(kind.crate_name())).unwrap();
+    for (n, expected) in [(1, OK), (10, ERROR)] {
+        let (inst, log) = lib.instantiate("period", kind.guid(), false);
+        let inst = inst.unwrap();
+        assert_eq!(inst.enter_configuration_mode(), OK);
+        assert_eq!(inst.set_uint64(&[vr::SAMPLES_PER_STEP], &[n]), OK);
+        assert_eq!(inst.exit_configuration_mode(), OK);
+        assert_eq!(inst.set_real(&[vr::SAMPLE_PERIOD], &[0.0]), OK);
+        assert_eq!(inst.enter_init(), OK);
+        assert_eq!(inst.exit_init(), expected, "N = {n}: {:?}", messages(&log));
+        if expected == ERROR {
+            let m = log.lock().unwrap().last().unwrap().message.clone();
+            assert!(
+                m.contains(
+                    "sample_period: must be finite and > 0 with samples_per_step = 10 > 1, got 0"
+                ),
+                "{m}"
+            );
+        } else {
+            assert_eq!(inst.do_step(0.0, 1e-3), OK);
+        }
+    }
+}

@@ -787,10 +787,11 @@ fn fmu_states_within_model_exchange_and_refused_across_interfaces() {
         let bytes = cs.serialize(&cs_state).unwrap();
         assert_eq!(cs.free_state(cs_state), OK);
         for s in [MeState::EventMode, MeState::ContinuousTimeMode] {
+            // Refused at DeSerialize already, which checks what SetFMUstate would.
             refused(
                 &lib,
                 s,
-                &v.name("fmi2SetFMUstate"),
+                &v.name("fmi2DeSerializeFMUstate"),
                 "Model Exchange and Co-Simulation states do not mix",
                 |inst| {
                     let (st, p) = inst.deserialize_raw(&bytes);

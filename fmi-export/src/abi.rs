@@ -5,8 +5,9 @@
 //! FMI 3.0 up to names and pointer types. Together with the adapters and the logger sinks this
 //! is the only `unsafe` of the workspace's FMUs.
 
-use crate::core::{FmiVersion, Instance, Op, Phase, Status};
+use crate::core::{FmiVersion, Instance, Op, Phase, Sink, Status};
 use crate::CoSimModel;
+use std::cell::Cell;
 use std::ffi::CStr;
 use std::os::raw::{c_char, c_void};
 use std::panic::{catch_unwind, AssertUnwindSafe};
@@ -32,6 +33,12 @@ fn state_magic(v: FmiVersion) -> u64 {
 
 struct Handle<M: CoSimModel> {
     magic: u64,
+    /// The function running on this instance, if one is: a call that arrives while it is set
+    /// comes from inside one of that call's callbacks (the logger) and is refused.
+    in_call: Cell<Option<&'static str>>,
+    /// The instance's log sink, to report such a refusal without touching the instance, which
+    /// the call in progress holds.
+    sink: Option<Sink>,
     inst: Instance<M>,
 }
 
@@ -55,7 +62,29 @@ pub fn guard<T>(f: impl FnOnce() -> T) -> Option<T> {
 /// A new instance handle for the master.
 pub fn into_handle<M: CoSimModel>(inst: Instance<M>) -> *mut c_void {
     let magic = instance_magic(inst.version());
-    Box::into_raw(Box::new(Handle { magic, inst })) as *mut c_void
+    let sink = inst.logger.sink();
+    let in_call = Cell::new(None);
+    Box::into_raw(Box::new(Handle {
+        magic,
+        in_call,
+        sink,
+        inst,
+    })) as *mut c_void
+}
+
+/// Refuses `function` on an instance that `outer` is running on: the master called it from
+/// inside a callback of `outer` (its logger). The instance is left to `outer`, untouched.
+fn refuse_reentry(sink: &Option<Sink>, function: &str, outer: &str) -> Status {
+    let message = format!(
+        "{function}: called from inside a callback of {outer} on the same instance (the logger \
+         must not call back into the FMU); refused, the instance is unchanged: call {function} \
+         after {outer} has returned"
+    );
+    match sink {
+        Some(sink) => sink(Status::Error, crate::core::logger::ERROR, &message),
+        None => eprintln!("{message}"),
+    }
+    Status::Error
 }
 
 /// Runs `f` on a live instance of `version`; a panic inside puts the instance into the Error
@@ -67,7 +96,7 @@ pub fn into_handle<M: CoSimModel>(inst: Instance<M>) -> *mut c_void {
 pub unsafe fn with_instance<M: CoSimModel>(
     version: FmiVersion,
     c: *mut c_void,
-    function: &str,
+    function: &'static str,
     f: impl FnOnce(&mut Instance<M>) -> Status,
 ) -> Status {
     if c.is_null() {
@@ -77,27 +106,39 @@ pub unsafe fn with_instance<M: CoSimModel>(
         );
         return Status::Error;
     }
+    let handle = c as *mut Handle<M>;
     // SAFETY: non-NULL instance pointers are, by the FMI contract, values returned by our
     // instantiate function (a Box<Handle<M>>) and not yet freed; the magic word catches some
-    // violations of that contract (a freed handle, one of the other FMI version).
-    let handle = unsafe { &mut *(c as *mut Handle<M>) };
-    if handle.magic != instance_magic(version) {
+    // violations of that contract (a freed handle, one of the other FMI version). Only fields
+    // are borrowed, never the whole handle: a call in progress on this instance (the one whose
+    // callback re-enters) holds its `inst` mutably, and the re-entering call reads `magic`,
+    // `in_call` and `sink` only.
+    if unsafe { (*handle).magic } != instance_magic(version) {
         eprintln!(
             "{}: {function} called with an invalid or freed instance",
             M::MODEL_IDENTIFIER
         );
         return Status::Error;
     }
-    match catch_unwind(AssertUnwindSafe(|| f(&mut handle.inst))) {
+    // SAFETY: as above, a shared borrow of the field `in_call` (a Cell).
+    let in_call = unsafe { &(*handle).in_call };
+    if let Some(outer) = in_call.get() {
+        // SAFETY: as above, a shared borrow of the field `sink`, which no call mutates.
+        return refuse_reentry(unsafe { &(*handle).sink }, function, outer);
+    }
+    in_call.set(Some(function));
+    // SAFETY: as above; no other borrow of `inst` is live (in_call was unset).
+    let inst = unsafe { &mut (*handle).inst };
+    let status = match catch_unwind(AssertUnwindSafe(|| f(inst))) {
         Ok(s) => s,
         Err(p) => {
-            handle.inst.phase = Phase::Error;
-            handle
-                .inst
-                .error(&format!("{function}: internal error: {}", panic_message(p)));
+            inst.phase = Phase::Error;
+            inst.error(&format!("{function}: internal error: {}", panic_message(p)));
             Status::Error
         }
-    }
+    };
+    in_call.set(None);
+    status
 }
 
 /// Frees an instance handle of `version`; NULL is a no-op.
@@ -109,16 +150,27 @@ pub unsafe fn free_instance<M: CoSimModel>(version: FmiVersion, c: *mut c_void) 
         return;
     }
     let _ = catch_unwind(AssertUnwindSafe(|| {
-        // SAFETY: see with_instance; after the magic check we take back the Box we created.
-        let handle = unsafe { &mut *(c as *mut Handle<M>) };
         let function = crate::core::machine::function_name(version, Op::FreeInstance);
-        if handle.magic != instance_magic(version) {
+        let handle = c as *mut Handle<M>;
+        // SAFETY: see with_instance (fields only, until the instance is known to be idle).
+        if unsafe { (*handle).magic } != instance_magic(version) {
             eprintln!(
                 "{}: {function} called with an invalid or freed instance",
                 M::MODEL_IDENTIFIER
             );
             return;
         }
+        // SAFETY: as above.
+        if let Some(outer) = unsafe { (*handle).in_call.get() } {
+            // Freeing it would pull the instance from under the call in progress: the
+            // instance stays alive, for the master to free after that call has returned.
+            // SAFETY: as above.
+            refuse_reentry(unsafe { &(*handle).sink }, function, outer);
+            return;
+        }
+        // SAFETY: idle (checked above), so nothing else borrows the handle; after the magic
+        // check we take back the Box we created.
+        let handle = unsafe { &mut *handle };
         handle.inst.log_call(|| function.into());
         handle.magic = 0;
         free_states(&mut handle.inst);
@@ -415,8 +467,8 @@ pub unsafe fn serialize_fmu_state<M: CoSimModel>(
     }
 }
 
-/// `fmi*DeserializeFMUState`: foreign and corrupt buffers are refused here rather than at
-/// `fmi*SetFMUState`.
+/// `fmi*DeserializeFMUState`: foreign and corrupt buffers, and states this instance could not
+/// take (`Instance::check_state`), are refused here rather than at `fmi*SetFMUState`.
 ///
 /// # Safety
 /// FMI calling convention: `bytes` holds `size` bytes.
@@ -434,7 +486,7 @@ pub unsafe fn deserialize_fmu_state<M: CoSimModel>(
             inst.fname(op)
         ));
     };
-    if let Err(msg) = crate::core::state::open(M::GUID, data) {
+    if let Err(msg) = inst.check_state(data) {
         return inst.error(&format!("{}: {msg}", inst.fname(op)));
     }
     // SAFETY: checked non-NULL; FMI calling convention.

@@ -40,7 +40,7 @@ fn c_string(s: &str) -> CString {
 /// The core's log sink for an `fmi2CallbackLogger`.
 fn sink(callback: LoggerFn, env: Fmi2ComponentEnvironment, instance_name: &str) -> Sink {
     let name = c_string(instance_name);
-    Box::new(move |s: Status, category: &str, message: &str| {
+    std::rc::Rc::new(move |s: Status, category: &str, message: &str| {
         let (cat, msg) = (c_string(category), c_string(message));
         // SAFETY: the master gave this callback and environment at fmi2Instantiate for the
         // lifetime of the instance; all strings are NUL-terminated and outlive the call; the
@@ -65,7 +65,7 @@ fn sink(callback: LoggerFn, env: Fmi2ComponentEnvironment, instance_name: &str) 
 #[inline]
 pub(crate) unsafe fn with<M: CoSimModel>(
     c: Fmi2Component,
-    function: &str,
+    function: &'static str,
     f: impl FnOnce(&mut Instance<M>) -> Status,
 ) -> Fmi2Status {
     // SAFETY: FMI calling convention.
@@ -503,7 +503,7 @@ pub unsafe fn deserialize_fmu_state<M: CoSimModel>(
 /// FMI calling convention.
 pub unsafe fn unsupported<M: CoSimModel>(
     c: Fmi2Component,
-    function: &str,
+    function: &'static str,
     why: &str,
 ) -> Fmi2Status {
     // SAFETY: FMI calling convention.
@@ -517,7 +517,7 @@ pub unsafe fn unsupported<M: CoSimModel>(
 /// FMI calling convention.
 pub unsafe fn unsupported_cs<M: CoSimModel>(
     c: Fmi2Component,
-    function: &str,
+    function: &'static str,
     why: &str,
 ) -> Fmi2Status {
     // SAFETY: FMI calling convention.

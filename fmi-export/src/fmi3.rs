@@ -37,7 +37,7 @@ fn c_string(s: &str) -> CString {
 
 /// The core's log sink for an `fmi3LogMessageCallback`.
 fn sink(callback: LogMessageFn, env: Fmi3InstanceEnvironment) -> Sink {
-    Box::new(move |s: Status, category: &str, message: &str| {
+    std::rc::Rc::new(move |s: Status, category: &str, message: &str| {
         let (cat, msg) = (c_string(category), c_string(message));
         // SAFETY: the master gave this callback and environment at instantiation for the
         // lifetime of the instance; both strings are NUL-terminated and outlive the call.
@@ -52,7 +52,7 @@ fn sink(callback: LogMessageFn, env: Fmi3InstanceEnvironment) -> Sink {
 #[inline]
 pub(crate) unsafe fn with<M: CoSimModel>(
     c: Fmi3Instance,
-    function: &str,
+    function: &'static str,
     f: impl FnOnce(&mut Instance<M>) -> Status,
 ) -> Fmi3Status {
     // SAFETY: FMI calling convention.
@@ -574,7 +574,7 @@ pub unsafe fn set_string<M: CoSimModel>(
 /// FMI calling convention: `vr` holds `nvr` value references.
 pub unsafe fn no_such_type<M: CoSimModel>(
     c: Fmi3Instance,
-    function: &str,
+    function: &'static str,
     type_name: &str,
     vr: *const Fmi3ValueReference,
     nvr: usize,
@@ -710,7 +710,11 @@ pub unsafe fn deserialize_fmu_state<M: CoSimModel>(
 ///
 /// # Safety
 /// FMI calling convention.
-pub unsafe fn unsupported<M: CoSimModel>(c: Fmi3Instance, function: &str, why: &str) -> Fmi3Status {
+pub unsafe fn unsupported<M: CoSimModel>(
+    c: Fmi3Instance,
+    function: &'static str,
+    why: &str,
+) -> Fmi3Status {
     // SAFETY: FMI calling convention.
     unsafe { with::<M>(c, function, |inst| inst.unsupported(function, why)) }
 }
@@ -722,7 +726,7 @@ pub unsafe fn unsupported<M: CoSimModel>(c: Fmi3Instance, function: &str, why: &
 /// FMI calling convention.
 pub unsafe fn unsupported_cs<M: CoSimModel>(
     c: Fmi3Instance,
-    function: &str,
+    function: &'static str,
     why: &str,
 ) -> Fmi3Status {
     // SAFETY: FMI calling convention.

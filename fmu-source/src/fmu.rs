@@ -144,10 +144,14 @@ impl CoSimModel for ThreePhaseSource {
 
     fn calculate(&mut self, ctx: &Context) -> Result<(), String> {
         self.waveform.validate()?;
+        // Used only with block ports of more than one element (N = 1: no sample inside a step).
         #[allow(clippy::neg_cmp_op_on_partial_ord)] // refuses NaN too
-        if !(self.sample_period > 0.0 && self.sample_period < f64::INFINITY) {
+        if self.blocks[0].len() > 1
+            && !(self.sample_period > 0.0 && self.sample_period < f64::INFINITY)
+        {
             return Err(format!(
-                "sample_period: must be finite and > 0, got {}",
+                "sample_period: must be finite and > 0 with samples_per_step = {} > 1, got {}",
+                self.blocks[0].len(),
                 self.sample_period
             ));
         }

@@ -28,6 +28,21 @@ const TIME_TOLERANCE: f64 = 1e-9;
 
 /// `index` entry of the independent variable (FMI 3.0 only).
 const TIME_INDEX: u16 = u16::MAX;
+/// At most this many items of a list in one message (a call may name millions).
+const LISTED: usize = 10;
+
+/// `items` joined by ", ", the first [`LISTED`] of them and "… and N more" after.
+fn capped_list(items: &[String]) -> String {
+    if items.len() <= LISTED {
+        return items.join(", ");
+    }
+    format!(
+        "{}, … and {} more",
+        items[..LISTED].join(", "),
+        items.len() - LISTED
+    )
+}
+
 /// `index` entry of the structural parameter `samples_per_step` (FMI 3.0 only).
 const SPS_INDEX: u16 = u16::MAX - 1;
 /// `index` entries of the block ports (FMI 3.0 only): `PORT_BASE + k` is port k.
@@ -84,6 +99,16 @@ pub struct Instance<M: CoSimModel> {
     /// glue checks a handle against them before it reads through it, and frees the rest with
     /// the instance.
     pub(crate) live_states: HashSet<usize>,
+}
+
+/// A state read by `read_state`, not yet applied.
+struct RestoredState<M> {
+    model: M,
+    samples_per_step: u64,
+    dirty: bool,
+    phase: Phase,
+    time: f64,
+    start_time: f64,
 }
 
 /// What a get or set of Float64 value references involves.
@@ -524,7 +549,7 @@ impl<M: CoSimModel> Instance<M> {
         } else {
             format!(
                 "{} of {n} element{} each ({sps} = {n}), the others scalars",
-                arrays.join(", "),
+                capped_list(&arrays),
                 if n == 1 { "" } else { "s" }
             )
         };
@@ -1179,9 +1204,31 @@ impl<M: CoSimModel> Instance<M> {
 
     /// Restores a state saved by `save_state` of any instance of this FMU; all or nothing.
     pub fn load_state(&mut self, bytes: &[u8]) -> Result<(), String> {
+        let restored = self.read_state(bytes)?;
+        self.model = restored.model;
+        self.samples_per_step = restored.samples_per_step;
+        self.dirty = restored.dirty;
+        self.phase = restored.phase;
+        self.time = restored.time;
+        self.start_time = restored.start_time;
+        Ok(())
+    }
+
+    /// Whether `load_state(bytes)` would succeed, the instance untouched (fmi*DeserializeFMUState
+    /// refuses what fmi*SetFMUState would).
+    pub fn check_state(&self, bytes: &[u8]) -> Result<(), String> {
+        self.read_state(bytes).map(|_| ())
+    }
+
+    /// Reads and checks a state for this instance, as every setter would check its contents.
+    fn read_state(&self, bytes: &[u8]) -> Result<RestoredState<M>, String> {
         let mut r = state::open(M::GUID, bytes)?;
         let dirty = r.bool()?;
-        let phase = Phase::from_code(r.i32()? as u8).ok_or("FMU state corrupt: phase")?;
+        let code = r.i32()?;
+        let phase = u8::try_from(code)
+            .ok()
+            .and_then(Phase::from_code)
+            .ok_or_else(|| format!("FMU state corrupt: phase code {code}"))?;
         let me_phase = matches!(phase, Phase::EventMode | Phase::ContinuousTimeMode);
         let cs_phase = matches!(phase, Phase::StepComplete | Phase::StepFailed);
         if (me_phase && self.interface == Interface::CoSimulation)
@@ -1193,6 +1240,11 @@ impl<M: CoSimModel> Instance<M> {
             ));
         }
         let (time, start_time) = (r.f64()?, r.f64()?);
+        if !(time.is_finite() && start_time.is_finite()) {
+            return Err(format!(
+                "FMU state corrupt: time {time} s, start time {start_time} s (both must be finite)"
+            ));
+        }
         let mut model = M::new();
         for v in M::VARIABLES {
             match v.ty {
@@ -1207,6 +1259,21 @@ impl<M: CoSimModel> Instance<M> {
         let max = M::BLOCKS.samples_per_step.map_or(1, |p| p.max);
         if n == 0 || n > max {
             return Err(format!("FMU state corrupt: samples_per_step {n}"));
+        }
+        // The rules of fmi3SetUInt64: only an FMI 3.0 Co-Simulation instance has block ports.
+        if n != 1 && self.blocks.samples_per_step.is_none() {
+            return Err(format!(
+                "the FMU state was saved with samples_per_step = {n} (block ports of {n} elements) by an FMI 3.0 Co-Simulation instance; this {} instance has no block ports, so it takes only states with samples_per_step = 1",
+                match self.version {
+                    FmiVersion::Fmi2 => "FMI 2.0",
+                    FmiVersion::Fmi3 => "FMI 3.0",
+                }
+            ));
+        }
+        if n != 1 && self.interface == Interface::ModelExchange {
+            return Err(format!(
+                "the FMU state was saved with samples_per_step = {n} by a Co-Simulation instance; Model Exchange has no steps to divide (samples_per_step = 1)"
+            ));
         }
         model.resize_blocks(n as usize);
         for p in M::BLOCKS.ports {
@@ -1226,12 +1293,71 @@ impl<M: CoSimModel> Instance<M> {
         if !r.is_at_end() {
             return Err("FMU state corrupt: trailing bytes".into());
         }
-        self.model = model;
-        self.samples_per_step = n;
-        self.dirty = dirty;
-        self.phase = phase;
-        self.time = time;
-        self.start_time = start_time;
+        Self::check_restored(&model, phase)?;
+        Ok(RestoredState {
+            model,
+            samples_per_step: n,
+            dirty,
+            phase,
+            time,
+            start_time,
+        })
+    }
+
+    /// What the setters and initialization would refuse, refused in a restored state too: a
+    /// parameter or an input that is not finite, an input block with a non-finite element, and
+    /// in a phase that only a successful initialization leads to (Step Mode, Event and
+    /// Continuous-Time Mode), a parameter outside its `min`/`max`. Elsewhere (before
+    /// initialization, Error, Terminated) a value outside its domain may be what the master set
+    /// and initialization refused or will refuse, as in the instance the state was saved from.
+    fn check_restored(model: &M, phase: Phase) -> Result<(), String> {
+        let settable = |c: Causality| matches!(c, Causality::Parameter | Causality::Input);
+        let initialized = matches!(
+            phase,
+            Phase::StepComplete | Phase::StepFailed | Phase::EventMode | Phase::ContinuousTimeMode
+        );
+        for v in M::VARIABLES
+            .iter()
+            .chain(M::BLOCKS.fmi3_variables)
+            .filter(|v| settable(v.causality))
+        {
+            let x = match v.ty {
+                VarType::Real => model.get_real(v.vr),
+                VarType::Integer => model.get_integer(v.vr) as f64,
+                _ => continue,
+            };
+            let (lo, hi) = match initialized && v.causality == Causality::Parameter {
+                true => (
+                    v.min.unwrap_or(f64::NEG_INFINITY),
+                    v.max.unwrap_or(f64::INFINITY),
+                ),
+                false => (f64::NEG_INFINITY, f64::INFINITY),
+            };
+            if !(x.is_finite() && x >= lo && x <= hi) {
+                return Err(format!(
+                    "FMU state corrupt: {} = {} (must be finite{})",
+                    v.name,
+                    crate::num(x),
+                    match lo > f64::NEG_INFINITY || hi < f64::INFINITY {
+                        true => format!(
+                            " and in [{}, {}] once initialized",
+                            crate::num(lo),
+                            crate::num(hi)
+                        ),
+                        false => String::new(),
+                    }
+                ));
+            }
+        }
+        for p in M::BLOCKS.ports.iter().filter(|p| settable(p.var.causality)) {
+            if let Some(j) = model.block(p.var.vr).iter().position(|x| !x.is_finite()) {
+                return Err(format!(
+                    "FMU state corrupt: {}[{j}] = {} (must be finite)",
+                    p.var.name,
+                    model.block(p.var.vr)[j]
+                ));
+            }
+        }
         Ok(())
     }
 

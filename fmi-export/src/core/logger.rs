@@ -9,8 +9,10 @@ pub(crate) const ERROR: &str = "logStatusError";
 pub(crate) const INFO: &str = "logInfo";
 pub(crate) const CALLS: &str = "logCalls";
 
-/// Delivers one message (status, category, text) to the master.
-pub type Sink = Box<dyn Fn(Status, &str, &str)>;
+/// Delivers one message (status, category, text) to the master. Shared, so that the C glue
+/// keeps a handle to it outside the instance (to refuse a call that re-enters the instance from
+/// inside one of its own callbacks without touching the instance).
+pub type Sink = std::rc::Rc<dyn Fn(Status, &str, &str)>;
 
 pub struct Logger {
     sink: Option<Sink>,
@@ -84,6 +86,11 @@ impl Logger {
         }
     }
 
+    /// The sink itself, for the C glue (see [`Sink`]).
+    pub(crate) fn sink(&self) -> Option<Sink> {
+        self.sink.clone()
+    }
+
     pub(crate) fn error(&self, message: &str) {
         self.log(Status::Error, ERROR, message)
     }
@@ -149,7 +156,7 @@ mod tests {
     fn the_sink_gets_enabled_messages_verbatim_and_calls_are_formatted_only_when_on() {
         let got: Rc<RefCell<Vec<(Status, String, String)>>> = Rc::default();
         let g = got.clone();
-        let sink: Sink = Box::new(move |s, c, m| g.borrow_mut().push((s, c.into(), m.into())));
+        let sink: Sink = Rc::new(move |s, c, m| g.borrow_mut().push((s, c.into(), m.into())));
         let mut l = Logger::new(Some(sink), CATS, false);
         l.log(Status::Ok, INFO, "off");
         l.error("%s%n 100 %");

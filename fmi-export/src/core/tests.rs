@@ -282,7 +282,7 @@ fn instance(version: FmiVersion) -> (Instance<Model>, Log) {
     let log: Log = Rc::default();
     let l = log.clone();
     let sink: Sink =
-        Box::new(move |s, c, m| l.borrow_mut().push((s, c.to_string(), m.to_string())));
+        std::rc::Rc::new(move |s, c, m| l.borrow_mut().push((s, c.to_string(), m.to_string())));
     (
         Instance::new(
             version,

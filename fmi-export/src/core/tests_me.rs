@@ -169,7 +169,7 @@ fn instance(version: FmiVersion, interface: Interface) -> (Instance<MeModel>, Lo
     let log: Log = Rc::default();
     let l = log.clone();
     let sink: Sink =
-        Box::new(move |s, c, m| l.borrow_mut().push((s, c.to_string(), m.to_string())));
+        std::rc::Rc::new(move |s, c, m| l.borrow_mut().push((s, c.to_string(), m.to_string())));
     (
         Instance::new(
             version,
