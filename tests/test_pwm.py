@@ -67,3 +67,52 @@ def test_a_table4_cell_is_reproducible_and_pinned():
     assert a["torque_ripple_nm"] == pytest.approx(0.38424048509901976, rel=1e-6)
     assert a["switching_rate"] == pytest.approx(20e3, rel=1e-12)
     assert not a["overload"]
+
+
+def regular_sampling_average(sampling, u_of_step, k, h_us, half_us):
+    """The exact mean level over step k (length h_us µs) of regularly sampled PWM, computed in
+    integer microseconds: the reference is sampled at each carrier peak (sampling 2: the start
+    of each even half-period j, held for the period) or at each peak and valley (3: every
+    half-period), and the sample is the reference of the step that contains the instant
+    (step floor(j·half_us / h_us): exact, also where the instant is a step boundary). Falling
+    half-periods (j even) are high from s = (1 - u)/2 on, rising ones (j odd) up to (1 + u)/2."""
+    a, b = k * h_us, (k + 1) * h_us
+    high = 0.0
+    for j in range(a // half_us, (b - 1) // half_us + 1):
+        js = j - (j % 2) if sampling == 2 else j
+        u = u_of_step[(js * half_us) // h_us]
+        lo, hi = (j + (1 - u) / 2, j + 1.0) if j % 2 == 0 else (float(j), j + (1 + u) / 2)
+        high += max(0.0, min(hi * half_us, b) - max(lo * half_us, a))
+    return V_FS * (2 * high / h_us - 1)
+
+
+@pytest.mark.parametrize("h_us", [10, 37])
+@pytest.mark.parametrize("accumulation", ["t = k h", "t += h"])
+@pytest.mark.parametrize("sampling", [2, 3])
+def test_regular_sampling_takes_each_sample_in_the_step_that_contains_it(sampling, accumulation, h_us):
+    """A 50 Hz reference held step by step, 5 kHz carrier (a peak or valley every 100 µs, at a
+    step boundary every 10 steps of 10 µs): v_out_avg of every step equals the regularly
+    sampled waveform computed above in exact integer time, whichever way the master adds up
+    its time (k·h or t += h, which lands a few ulp off the boundaries), and at an odd step of
+    37 µs."""
+    fc, half_us, n = 5000.0, 100, 1000 if h_us == 37 else 4000
+    f = open_fmu(str(fmu_file("PwmModulator")))
+    m = f.instantiate("pwm", {"carrier_frequency": fc, "sampling": sampling})
+    h = h_us * 1e-6
+    t, u_of_step, got = 0.0, [], []
+    try:
+        for k in range(n):
+            if accumulation == "t = k h":
+                t = k * h
+            v = 250.0 * np.sin(2 * np.pi * 50.0 * t)
+            u_of_step.append(v / V_FS)
+            m.setReal([f.vr["v_ref"]], [v])
+            m.doStep(t, h)
+            got.append(get_reals(m, f, "v_out_avg")[0])
+            if accumulation == "t += h":
+                t += h
+    finally:
+        close(m)
+    want = [regular_sampling_average(sampling, u_of_step, k, h_us, half_us) for k in range(n)]
+    wrong = [(k, g, w) for k, (g, w) in enumerate(zip(got, want)) if abs(g - w) > 1e-9 * V_FS]
+    assert not wrong, f"{len(wrong)} of {n} steps differ, first {wrong[:3]}"

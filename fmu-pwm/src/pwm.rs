@@ -39,6 +39,12 @@ impl Sampling {
     }
 }
 
+/// How close, relative to the position, a position must be to a whole number of half-periods
+/// to be taken as that peak or valley: the relative tolerance the FMUs apply to a master's
+/// communication points (1e-9), so that a time the FMU takes as a step boundary is a peak if
+/// the boundary is one. An edge of natural sampling moves by at most that much.
+pub const PEAK_TOLERANCE: f64 = 1e-9;
+
 /// The triangle carrier, named as the FMI parameters.
 #[derive(Clone, Copy, Debug, PartialEq)]
 pub struct Carrier {
@@ -64,9 +70,20 @@ impl Carrier {
         Ok(())
     }
 
-    /// y(τ) = 2·f_c·τ − φ/π, in half-periods since the first peak.
+    /// y(τ) = 2·f_c·τ − φ/π, in half-periods since the first peak; within
+    /// [`PEAK_TOLERANCE`] (relative) of a whole number, that number. A step boundary that is a
+    /// carrier peak or valley in exact time lands a few ulp to either side of it in floating
+    /// point, depending on how the master adds up its time (k·h or t += h); taken as the
+    /// peak itself, the regular sample there belongs to the step that starts at it, and the
+    /// step that ends at it takes none.
     pub fn position(&self, tau: f64) -> f64 {
-        2.0 * self.frequency * tau - self.phase / std::f64::consts::PI
+        let y = 2.0 * self.frequency * tau - self.phase / std::f64::consts::PI;
+        let whole = y.round();
+        if (y - whole).abs() <= PEAK_TOLERANCE * y.abs().max(1.0) {
+            whole
+        } else {
+            y
+        }
     }
 
     /// The carrier at τ, in [−1, 1].
