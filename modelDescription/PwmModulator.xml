@@ -30,7 +30,7 @@
     <Category name="logStatusWarning" description="Warnings, overmodulation"/>
     <Category name="logStatusError" description="Errors: bad parameters, illegal calls"/>
     <Category name="logInfo" description="Initialization details"/>
-    <Category name="logCalls" description="Every fmi2 function call"/>
+    <Category name="logCalls" description="Every FMI function call with its arguments, one line each (off under loggingOn alone: on only once fmi2SetDebugLogging/fmi3SetDebugLogging names it, or names no category)"/>
   </LogCategories>
 
   <DefaultExperiment startTime="0" stopTime="0.1" stepSize="1e-5"/>
@@ -52,7 +52,7 @@
   </VendorAnnotations>
 
   <ModelVariables>
-    <!-- 1 --><ScalarVariable name="carrier_frequency" valueReference="0" causality="parameter" variability="fixed" description="Frequency f_c of the symmetric triangle carrier in [-1, 1] (finite, &gt; 0)"><Real unit="Hz" start="5000"/></ScalarVariable>
+    <!-- 1 --><ScalarVariable name="carrier_frequency" valueReference="0" causality="parameter" variability="fixed" description="Frequency f_c of the symmetric triangle carrier in [-1, 1] (finite, &gt; 0, at most 1e10 Hz, the bound of the delta-sigma modulator's clock; a step spanning more than 1e6 carrier half-periods is warned about once)"><Real unit="Hz" start="5000" max="1e10"/></ScalarVariable>
     <!-- 2 --><ScalarVariable name="carrier_phase" valueReference="1" causality="parameter" variability="fixed" description="The carrier has a peak (+1) at t_start + carrier_phase/(2 pi carrier_frequency)"><Real unit="rad" start="0"/></ScalarVariable>
     <!-- 3 --><ScalarVariable name="sampling" valueReference="2" causality="parameter" variability="fixed" description="How the reference is sampled: 1 = natural (compared with the carrier as held over the step), 2 = regular_symmetric (sampled at each carrier peak), 3 = regular_asymmetric (sampled at each peak and valley)"><Integer start="1" min="1" max="3"/></ScalarVariable>
     <!-- 4 --><ScalarVariable name="v_full_scale" valueReference="3" causality="parameter" variability="fixed" description="Output levels are +-v_full_scale; the reference saturates there (&gt; 0)"><Real unit="V" start="320"/></ScalarVariable>

@@ -195,7 +195,7 @@ fn misuse_is_an_error_naming_the_variable() {
     let m = m.unwrap();
     assert_eq!(m.set_uint64(&[dvr::SAMPLES_PER_STEP], &[0]), ERROR);
     assert!(
-        last_error(&log).contains("samples_per_step: must be in 1..="),
+        last_error(&log).contains("samples_per_step: must be in [1, "),
         "{}",
         last_error(&log)
     );
@@ -289,5 +289,40 @@ fn fmu_state_across_block_steps_is_exact() {
     assert_eq!(first, third, "serialized FMU state");
     for (inst, st) in [(&m, sm), (&mo, smo), (&m, dm), (&mo, dmo)] {
         assert_eq!(inst.free_state(st), OK);
+    }
+}
+
+/// The tick tolerance is a fraction of a clock period (1e-3: 10 ns at 100 kHz), at any time,
+/// not a fraction of the step: a block step of 100 ticks ending 5e-4 of a period past its end
+/// runs, one ending 2e-3 past it (which would hold the next tick) is refused naming the
+/// tolerance, early in the run and at t = 10 s alike (where 2e-3 of a period is 2e-9 of t: a
+/// tolerance on t would miss it). A step ending a little early holds its 100 ticks and runs.
+#[test]
+fn block_steps_are_identified_within_a_thousandth_of_a_tick() {
+    let (ml, _) = libs();
+    for t0_ticks in [0u64, 1_000_000] {
+        for (off, expected) in [(5e-4, OK), (2e-3, ERROR), (-2e-3, OK)] {
+            let (m, log) = ml.instantiate("m", fmu_modulator::md::INSTANTIATION_TOKEN, false);
+            let m = m.unwrap();
+            start(&m, 100, dvr::SAMPLES_PER_STEP);
+            let t0 = t0_ticks as f64 * DT;
+            m.setup(t0);
+            assert_eq!(m.enter_init(), OK);
+            assert_eq!(m.exit_init(), OK);
+            let status = m.do_step(t0, (100.0 + off) * DT);
+            assert_eq!(
+                status,
+                expected,
+                "t0 = {t0} s, {off} of a tick: {}",
+                last_error(&log)
+            );
+            if expected == ERROR {
+                let e = last_error(&log);
+                assert!(
+                    e.contains("each end within 0.001 of a clock period = 1e-8 s of a tick"),
+                    "{e}"
+                );
+            }
+        }
     }
 }

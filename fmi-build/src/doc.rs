@@ -140,9 +140,12 @@ pub fn index_html(
     }
     if version == FmiVersion::Fmi3 {
         for v in &md.fmi3_variables {
-            let ty = match &v.dimension {
-                Some(d) => format!("{}[{d}]", v.tag),
-                None => v.tag.clone(),
+            let ty = match (&v.dimension, &v.min, &v.max) {
+                (Some(d), _, _) => format!("{}[{d}]", v.tag),
+                (None, Some(lo), Some(hi)) => format!("{} {lo}..{hi}", v.tag),
+                (None, Some(lo), None) => format!("{} ≥ {lo}", v.tag),
+                (None, None, Some(hi)) => format!("{} ≤ {hi}", v.tag),
+                (None, None, None) => v.tag.clone(),
             };
             let row = crate::Variable {
                 name: v.name.clone(),
@@ -255,6 +258,16 @@ mod tests {
         .unwrap();
         let md = crate::parse(&xml).unwrap();
         index_html(version, &md, &xml, "", &Platform::ALL)
+    }
+
+    #[test]
+    fn the_fmi3_table_shows_the_range_of_samples_per_step() {
+        let html = page(FmiVersion::Fmi3);
+        let row = html
+            .lines()
+            .find(|l| l.contains("<code>samples_per_step</code>"))
+            .unwrap();
+        assert!(row.contains("<td>UInt64 1..1000000</td>"), "{row}");
     }
 
     #[test]

@@ -494,8 +494,9 @@ impl CoSimModel for DeltaSigmaModulator {
         let ticks = end.saturating_sub(self.next_tick);
         if (x0 - self.next_tick as f64).abs() >= TICK_TOLERANCE || ticks != n {
             return Err(format!(
-                "samples_per_step = {n} needs a step of exactly {n} clock ticks from a tick (communicationStepSize = samples_per_step/fs = {} s), got communicationStepSize {} s from t = {} s ({ticks} ticks from tick {})",
+                "samples_per_step = {n} needs a step of exactly {n} clock ticks from a tick (communicationStepSize = samples_per_step/fs = {} s, each end within {TICK_TOLERANCE} of a clock period = {} s of a tick), got communicationStepSize {} s from t = {} s ({ticks} ticks from tick {})",
                 num(n as f64 / fs),
+                num(TICK_TOLERANCE / fs),
                 num(h),
                 num(t),
                 self.next_tick

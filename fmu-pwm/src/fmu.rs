@@ -13,6 +13,9 @@ use fmi_export::{CoSimModel, Context, StateReader, StateWriter};
 /// Bound on the carrier half-periods one fmi2DoStep may run (about a second of work), so that
 /// an absurd step size fails instead of hanging.
 const MAX_HALF_PERIODS_PER_STEP: f64 = (1u64 << 28) as f64;
+/// A step spanning more carrier half-periods than this (about 25 ms of work) is warned about
+/// once: a carrier that fast against the step is seldom what the master meant.
+const SLOW_STEP_HALF_PERIODS: f64 = 1e6;
 /// Positions beyond this many half-periods lose the fraction within a half-period.
 const MAX_POSITION: f64 = (1u64 << 50) as f64;
 
@@ -27,6 +30,8 @@ pub struct PwmModulator {
     overmodulation: bool,
     // internal
     leg: Leg,
+    /// The warning about a step spanning more than SLOW_STEP_HALF_PERIODS was given.
+    slow_step_warned: bool,
     /// Simulated time since the start, to the end of the last step.
     elapsed: f64,
     /// FMI 3.0 block ports (N = samples_per_step elements): the reference held over each
@@ -77,6 +82,7 @@ impl CoSimModel for PwmModulator {
             v_ref: 0.0,
             v_out_avg: 0.0,
             overmodulation: false,
+            slow_step_warned: false,
             leg: Leg::new(0.0, 0.0),
             elapsed: 0.0,
             v_ref_block: vec![0.0],
@@ -198,6 +204,7 @@ impl CoSimModel for PwmModulator {
         self.v_out_avg = self.v_out();
         self.v_out_block.fill(self.v_out_avg);
         self.overmodulation = false;
+        self.slow_step_warned = false;
         self.elapsed = 0.0;
         ctx.info(&format!(
             "carrier {} Hz, a peak at t_start + {} s, {:?} sampling, +-{} V",
@@ -210,6 +217,16 @@ impl CoSimModel for PwmModulator {
     }
 
     fn do_step(&mut self, ctx: &Context, t: f64, h: f64) -> Result<(), String> {
+        let half_periods = (self.carrier.position(t + h - ctx.start_time)
+            - self.carrier.position(t - ctx.start_time))
+        .abs();
+        if half_periods > SLOW_STEP_HALF_PERIODS && !self.slow_step_warned {
+            self.slow_step_warned = true;
+            ctx.warning(&format!(
+                "communicationStepSize {h} s spans {half_periods:.0} carrier half-periods at carrier_frequency = {} Hz, each of which this step solves (about 25 ns apiece): shorter steps or a slower carrier are far cheaper (warned once)",
+                self.carrier.frequency
+            ));
+        }
         let n = self.v_ref_block.len();
         let block = n > 1;
         // Sub-interval j is [t + j·dt, t + j·dt + dt): what a master stepping h/N passes.

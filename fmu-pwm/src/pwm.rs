@@ -45,6 +45,10 @@ impl Sampling {
 /// the boundary is one. An edge of natural sampling moves by at most that much.
 pub const PEAK_TOLERANCE: f64 = 1e-9;
 
+/// The fastest carrier: the ΔΣ modulator's bound on its clock. Beyond it a step of
+/// microseconds holds tens of thousands of edges, which no drive has.
+pub const MAX_FREQUENCY: f64 = 1e10;
+
 /// The triangle carrier, named as the FMI parameters.
 #[derive(Clone, Copy, Debug, PartialEq)]
 pub struct Carrier {
@@ -58,9 +62,9 @@ impl Carrier {
     /// `Err("<FMI variable name>: <reason>")`.
     #[allow(clippy::neg_cmp_op_on_partial_ord)] // refuses NaN too
     pub fn validate(&self) -> Result<(), String> {
-        if !(self.frequency > 0.0 && self.frequency < f64::INFINITY) {
+        if !(self.frequency > 0.0 && self.frequency <= MAX_FREQUENCY) {
             return Err(format!(
-                "carrier_frequency: must be finite and > 0, got {}",
+                "carrier_frequency: must be > 0 and at most {MAX_FREQUENCY:e} Hz, got {}",
                 self.frequency
             ));
         }

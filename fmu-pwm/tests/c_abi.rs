@@ -273,11 +273,39 @@ fn overmodulation_saturates_and_warns_once() {
     );
 }
 
+/// A step that spans more than 1e6 carrier half-periods (1e9 Hz at h = 1 ms: 2e6) still
+/// runs, with one warning saying why it is slow; the next such step is not warned about again.
+#[test]
+fn a_step_spanning_a_million_half_periods_is_warned_about_once() {
+    let lib = library();
+    let (inst, log) = lib.instantiate("pwm", GUID, true);
+    let inst = inst.unwrap();
+    assert_eq!(inst.set_real(&[vr::CARRIER_FREQUENCY], &[1e9]), OK);
+    inst.initialize();
+    assert_eq!(inst.do_step(0.0, 1e-5), OK, "2e4 half-periods: no warning");
+    assert_eq!(inst.do_step(1e-5, 1e-3), WARNING);
+    assert_eq!(inst.do_step(1e-5 + 1e-3, 1e-3), OK);
+    let warnings: Vec<String> = log
+        .lock()
+        .unwrap()
+        .iter()
+        .filter(|e| e.status == WARNING)
+        .map(|e| e.message.clone())
+        .collect();
+    assert_eq!(warnings.len(), 1, "{warnings:?}");
+    assert!(
+        warnings[0]
+            .contains("spans 2000000 carrier half-periods at carrier_frequency = 1000000000 Hz"),
+        "{warnings:?}"
+    );
+}
+
 #[test]
 fn bad_parameters_are_errors_naming_them() {
     let lib = library();
-    let cases: [(&str, u32, f64); 5] = [
+    let cases: [(&str, u32, f64); 6] = [
         ("carrier_frequency", vr::CARRIER_FREQUENCY, 0.0),
+        ("carrier_frequency", vr::CARRIER_FREQUENCY, 1e12),
         ("carrier_frequency", vr::CARRIER_FREQUENCY, -5000.0),
         ("carrier_frequency", vr::CARRIER_FREQUENCY, -1e-300),
         ("v_full_scale", vr::V_FULL_SCALE, 0.0),

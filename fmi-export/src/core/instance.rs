@@ -869,8 +869,22 @@ impl<M: CoSimModel> Instance<M> {
     /// ports are resized at once (never during steps).
     pub fn set_uint64(&mut self, vrs: &[u32], values: &[u64]) -> Status {
         let op = Op::SetUInt64;
-        if let Err(s) = self.require(op) {
-            return s;
+        if !machine::allowed(self.version, self.interface, op).contains(self.phase) {
+            if let (Some(p), true) = (
+                self.blocks.samples_per_step,
+                vrs.iter().any(|&vr| self.is_samples_per_step(vr)),
+            ) {
+                // The one UInt64 variable: say which it is and when it can be set.
+                return self.error(&format!(
+                    "{}: not allowed in state {}: {} is a structural parameter, which can be set only in {} or in {} (fmi3EnterConfigurationMode)",
+                    self.fname(op),
+                    self.phase.name(self.version),
+                    p.name,
+                    Phase::Instantiated.name(self.version),
+                    Phase::ConfigurationMode.name(self.version)
+                ));
+            }
+            return self.state_error(op);
         }
         if let Some(&vr) = vrs.iter().find(|&&vr| !self.is_samples_per_step(vr)) {
             return self.uint64_error(op, vr);
@@ -891,7 +905,7 @@ impl<M: CoSimModel> Instance<M> {
         for &n in values {
             if n < p.min.max(1) || n > p.max {
                 return self.error(&format!(
-                    "{}: {}: must be in {}..={}, got {n}",
+                    "{}: {}: must be in [{}, {}], got {n}",
                     self.fname(op),
                     p.name,
                     p.min.max(1),

@@ -545,7 +545,14 @@ fn every_operation_in_every_phase_of_both_versions() {
                         inst.fname(op),
                         phase.name(version)
                     );
-                    assert_eq!(new, [expected], "{what}");
+                    // samples_per_step's refusal goes on to say when it can be set
+                    assert!(
+                        new.len() == 1
+                            && (new[0] == expected
+                                || op == Op::SetUInt64
+                                    && new[0].starts_with(&format!("{expected}: "))),
+                        "{what}: {new:?}"
+                    );
                     assert_eq!(
                         inst.save_state(),
                         before,
@@ -872,7 +879,7 @@ fn block_ports_sizes_scalars_and_state() {
     assert!(errors(&log)
         .last()
         .unwrap()
-        .contains("samples_per_step: must be in 1..=1000, got 0"));
+        .contains("samples_per_step: must be in [1, 1000], got 0"));
     assert_eq!(inst.set_uint64(&[SPS], &[1001]), Status::Error);
     // Configuration Mode: N = 4; the input block takes the scalar's value.
     assert_eq!(inst.enter_configuration_mode(), Status::Ok);
@@ -914,9 +921,15 @@ fn block_ports_sizes_scalars_and_state() {
         .last()
         .unwrap()
         .contains("u_block[2]: must be finite"));
-    // the structural parameter is fixed after Instantiated
+    // the structural parameter is fixed after Instantiated, and the refusal says so
     assert_eq!(enter(&mut inst), Status::Ok);
     assert_eq!(inst.set_uint64(&[SPS], &[2]), Status::Error);
+    assert_eq!(
+        errors(&log).last().unwrap(),
+        "fmi3SetUInt64: not allowed in state InitializationMode: samples_per_step is a \
+         structural parameter, which can be set only in Instantiated or in ConfigurationMode \
+         (fmi3EnterConfigurationMode)"
+    );
     assert_eq!(inst.exit_initialization_mode(), Status::Ok);
     assert_eq!(
         inst.set_real(&[G, U_BLOCK], &[1.0, 1.0, 2.0, 3.0, 4.0]),

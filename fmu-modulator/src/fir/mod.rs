@@ -151,7 +151,7 @@ pub fn synthesize_motor_fir_with_zero(
 ) -> Result<Vec<f64>, String> {
     if order == 0 || order > MAX_FIR_ORDER {
         return Err(format!(
-            "fir_order: must be in 1..={MAX_FIR_ORDER}, got {order}"
+            "fir_order: must be in [1, {MAX_FIR_ORDER}], got {order}"
         ));
     }
     let basis = Basis::band_zero(order, w0)?;
@@ -180,7 +180,7 @@ pub(crate) fn design_in(
 ) -> Result<(Vec<f64>, DesignReport), String> {
     if order == 0 || order > MAX_FIR_ORDER {
         return Err(format!(
-            "fir_order: must be in 1..={MAX_FIR_ORDER}, got {order}"
+            "fir_order: must be in [1, {MAX_FIR_ORDER}], got {order}"
         ));
     }
     if !h_inf.is_finite() || h_inf <= 1.0 {
