@@ -1,6 +1,7 @@
 """Reproduce Tables I and II and Figs. 2 and 3 of Callegari & Bizzarri (ICECS 2012) through the
 FMUs (dist/DeltaSigmaModulator.fmu, dist/InductionMotor.fmu) with fmpy, then the studies beyond
-the paper: the coupling (also with dist/ThreePhaseSource.fmu) and the three-phase drive.
+the paper: the coupling (also with dist/ThreePhaseSource.fmu), the three-phase drive and ΔΣ
+against PWM (Table IV, with dist/fmi3/PwmModulator.fmu).
 
 Everything physical comes out of the FMUs:
   * Table I   -- the modulator's calculated parameters `predicted_snr_paper_db` (the paper's
@@ -137,7 +138,8 @@ def main(argv=None):
         print(f"  {'PASS' if c[2] else 'FAIL'}  Table {c[0]}: {c[1]} — {c[3]}")
     print(f"Table I {timing['table1']:.1f} s, Table II {timing['table2']:.1f} s "
           f"({t2['processes']} processes), figures {timing['figures']:.1f} s, total {timing['total']:.1f} s")
-    print(f"three-phase study (Table III + load step) {timing['three_phase']:.1f} s")
+    print(f"coupling study {timing['coupling']:.1f} s, three-phase study (Table III + load step) "
+          f"{timing['three_phase']:.1f} s" + (f", ΔΣ against PWM {timing['pwm']:.1f} s" if "pwm" in timing else ""))
     print(f"wrote {out}/table1.csv table2.csv table3.csv table4.csv load_step.csv coupling.csv report.md "
           "fig2_admittance.png fig3_ntf.png currents.png load_step.png pwm_vs_dsm.png spectra.png")
     ok = not bad1 and not bad2 and all(c[2] for c in checks)

@@ -25,7 +25,8 @@ def _cores():
 
 def parser():
     p = argparse.ArgumentParser(
-        prog="scripts/sweep",
+        # scripts/sweep names itself; `python -m drive_study.sweep` is the same program
+        prog=os.environ.get("DRIVE_STUDY_SWEEP_PROG", "python -m drive_study.sweep"),
         formatter_class=argparse.RawDescriptionHelpFormatter,
         description=(
             "Design-space sweep of the ΔΣ-modulated induction motor drive on Dask.\n\n"
@@ -35,9 +36,10 @@ def parser():
             "  delsig    (ntf_design = 1): --order --osr --h-inf --levels --fs\n"
             "  motor_fir (ntf_design = 2): --fir-order --design-slip --band-zero --h-inf --levels --fs\n"
             "and every design runs at every --slip.\n\n"
-            "Each cell is one Table II-style co-simulation through dist/DeltaSigmaModulator.fmu\n"
-            "and dist/InductionMotor.fmu: modulator (eval_slip = slip) -> linearized motor at slip,\n"
-            "Gauss-Seidel with h = 1/fs, v_ref = 190*sin(2*pi*50*t), and a reference motor fed\n"
+            "Each cell is one Table II-style co-simulation through the FMI 3.0 FMUs\n"
+            "dist/fmi3/DeltaSigmaModulator.fmu and dist/fmi3/InductionMotor.fmu in block steps\n"
+            "(--one-tick: dist/*.fmu, one tick per fmi2DoStep, h = 1/fs): modulator (eval_slip = slip)\n"
+            "-> linearized motor at slip, Gauss-Seidel, v_ref = 190*sin(2*pi*50*t), and a reference motor fed\n"
             "v_ref; SNR of i_a_avg over [skip, seconds). A cell whose design is infeasible or\n"
             "whose step fails is a row with the FMU's message in `error`; the sweep goes on."),
         epilog=(
@@ -78,7 +80,7 @@ def parser():
     g.add_argument("--levels", type=int_list, metavar="LIST",
                    help="quantizer levels L (quantizer_levels); default 2")
     g.add_argument("--fs", type=float_list, metavar="LIST",
-                   help="modulator clock [Hz]; the communication step is h = 1/fs; default 100e3")
+                   help="modulator clock [Hz] (the tick 1/fs; steps of up to 1000 ticks, one with --one-tick); default 100e3")
     g.add_argument("--slip", type=float_list, metavar="LIST",
                    help="slip of the linearized motor (and the modulator's eval_slip, so that "
                         "predicted_snr_db is for that slip); default: the motor FMU's slip (0.2)")

@@ -17,7 +17,11 @@ def plot(path, rows):
     total = sum(len(v) for v in designs.values())
     height = min(60.0, max(4.5, 0.32 * total + 1.2 * len(families) + 1.0))
     fig = plt.figure(figsize=(14, height))
+    # hspace is a fraction of the mean panel height: about 0.75 in between panels, room for a
+    # panel's slip tick labels and the next one's title
+    mean_panel = max(0.5, (0.8 * height - 0.75 * (len(families) - 1)) / max(1, len(families)))
     gs = gridspec.GridSpec(len(families), 4, figure=fig, width_ratios=[1.1, 0.035, 0.22, 1], wspace=0.05,
+                           hspace=0.75 / mean_panel,
                            height_ratios=[max(1, len(designs[f])) for f in families])
     cell = {cell_key(r): r for r in rows}
     ok = [r["snr_db"] for r in rows if r.get("snr_db") is not None and not r.get("error")]
