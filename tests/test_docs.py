@@ -21,20 +21,35 @@ every print call made from the block's own code, the line number and the printed
 
 Claims: a line of the form
 
-    print(<expr>)   # about <N> [anything else]
+    print(<expr>)   # prints <N> [anything else]     (the figure the example prints)
+    print(<expr>)   # about <N> [anything else]      (an approximate figure)
 
-is a claim. <N> is a plain decimal number (optional sign, optional fraction, no exponent). Every
-line that this print writes must be a number x (the whole printed text, parsed with float())
-with
+is a claim. Every line that this print writes must be a number x (the whole printed text,
+parsed with float()) that agrees with N to N's stated precision:
 
-    |x - N| <= max(0.005 * |N|, 10**-d)       d = number of digits after N's decimal point
+  * 'prints N': N is a decimal number (optional sign, optional fraction, optional exponent) and
+    x must round to it at its last stated digit, |x - N| <= 10**(e - d) / 2, d the number of
+    digits after N's decimal point, e its exponent (0 without one): 'prints 38.1885' allows
+    +-0.00005, 'prints 2.5e-08' +-5e-10, 'prints 320' +-0.5. So a stated figure one unit of its
+    last digit off what the example prints fails: for every 'prints' claim of a README block,
+    test_example_runs_and_says_the_truth also checks, on the run's own prints, that the claim
+    with its figure changed by one unit of the last digit, up or down, is rejected.
+  * 'about N': N has no exponent and |x - N| <= max(0.005 * |N|, 10**-d), i.e. within 0.5 % of N
+    or within one unit of N's last stated digit, whichever is larger ('about 0.0427' allows
+    +-0.00021, 'about 28.30' +-0.14, 'about 0.00' +-0.01, 'about 320' +-1.6): for rounded
+    figures and for what varies by more than a last digit.
 
-i.e. within 0.5 % of N or within one unit of N's last stated digit, whichever is larger
-('about 0.0427' allows +-0.00021, 'about 28.30' +-0.14, 'about 0.00' +-0.01, 'about 320'
-+-1.6). The claim's print must be a single-line call and must run at least once. Every block
-must contain at least one claim, so an example that stops computing what its text states fails
+The claim's print must be a single-line call and must run at least once. Every block must
+contain at least one claim, so an example that stops computing what its text states fails
 instead of passing silently. The block must also exit with status 0.
+
+Quiet: a README block writes nothing but its own print calls' lines (no library log on stdout,
+nothing on stderr), so that what a reader sees is what the README shows. And the README's table
+of the SSP runs (*Masters*) states, cell by cell, the figures that the SSP example's 'prints'
+claims state (test_readme_ssp_table_is_what_the_example_prints).
 """
+import collections
+import decimal
 import html
 import json
 import pathlib
@@ -50,7 +65,9 @@ ROOT = pathlib.Path(__file__).resolve().parent.parent
 DIST = ROOT / "dist"
 TIMEOUT_S = 300
 
-CLAIM = re.compile(r"^\s*print\(.*\)\s*#\s*about\s+(?P<n>[-+]?\d+(?:\.(?P<frac>\d+))?)(?![\d.eE])")
+CLAIM = re.compile(r"^\s*print\(.*\)\s*#\s*(?P<kind>about|prints)\s+"
+                   r"(?P<n>[-+]?\d+(?:\.(?P<frac>\d+))?(?:[eE](?P<exp>[-+]?\d+))?)(?![\d.eE])")
+CLAIM_WORD = re.compile(r"#\s*(about|prints)\b")
 PRE = re.compile(r"<pre(?:\s[^>]*)?>(.*?)</pre>", re.S | re.I)
 FENCE = re.compile(r"^```python[ \t]*\n(.*?)^```[ \t]*$", re.S | re.M)
 SH_FENCE = re.compile(r"^```sh[ \t]*\n(.*?)^```[ \t]*$", re.S | re.M)
@@ -157,11 +174,40 @@ def claims(code):
     found = {}
     for no, line in enumerate(code.splitlines(), 1):
         m = CLAIM.match(line)
-        if m:
-            n = float(m["n"])
-            unit = 10.0 ** -len(m["frac"] or "")
-            found[no] = (n, max(0.005 * abs(n), unit), line.strip())
+        if not m or (m["kind"] == "about" and m["exp"] is not None):   # 'about' has no exponent
+            continue
+        n = float(m["n"])
+        unit = 10.0 ** (int(m["exp"] or 0) - len(m["frac"] or ""))
+        tol = unit / 2 * (1 + 1e-9) if m["kind"] == "prints" else max(0.005 * abs(n), unit)
+        found[no] = (n, tol, line.strip())
     return found
+
+
+def changed_figures(code):
+    """For each 'prints' claim: (line number, its figure, (the figure one unit of its last digit
+    up or down, the code with that figure instead)), both ways."""
+    lines = code.splitlines(keepends=True)
+    for no, line in enumerate(lines, 1):
+        m = CLAIM.match(line)
+        if m and m["kind"] == "prints":
+            n = decimal.Decimal(m["n"])
+            unit = decimal.Decimal((0, (1,), n.as_tuple().exponent))
+            for other in (str(n + unit), str(n - unit)):
+                changed = line[:m.start("n")] + other + line[m.end("n"):]
+                yield no, m["n"], (other, "".join(lines[:no - 1] + [changed] + lines[no:]))
+
+
+def noise(proc, prints):
+    """What the block's process wrote besides its own print calls: stdout lines that are none of
+    those prints' lines (as many of each as printed), and stderr's lines."""
+    own = collections.Counter(line for _, s in prints for line in s.splitlines())
+    extra = []
+    for line in proc.stdout.splitlines():
+        if own[line] > 0:
+            own[line] -= 1
+        else:
+            extra.append(line)
+    return extra + proc.stderr.splitlines()
 
 
 def run_block(code, cwd, tmp_path):
@@ -173,17 +219,19 @@ def run_block(code, cwd, tmp_path):
     return proc, prints
 
 
-def check(code, proc, prints):
-    """The list of problems (empty: the block runs and says the truth)."""
+def check(code, proc, prints, quiet=False):
+    """The list of problems (empty: the block runs and says the truth; with `quiet`, and prints
+    nothing else)."""
     problems = []
     if proc.returncode != 0:
         problems.append(f"exit status {proc.returncode}\n--- stderr ---\n{proc.stderr[-4000:]}")
     stated = claims(code)
     for no, line in enumerate(code.splitlines(), 1):
-        if re.search(r"#\s*about\b", line) and no not in stated:
-            problems.append(f"line {no}: malformed claim (want 'print(expr)  # about N'): {line.strip()}")
+        if CLAIM_WORD.search(line) and no not in stated:
+            problems.append(f"line {no}: malformed claim (want 'print(expr)  # prints N' or "
+                            f"'# about N'): {line.strip()}")
     if not stated:
-        problems.append("no checkable claim (a line 'print(expr)  # about N')")
+        problems.append("no checkable claim (a line 'print(expr)  # prints N' or '# about N')")
     for no, (n, tol, text) in stated.items():
         got = [s for line, s in prints if line == no]
         if not got:
@@ -196,6 +244,10 @@ def check(code, proc, prints):
                 continue
             if not abs(x - n) <= tol:
                 problems.append(f"line {no} printed {x!r}, claim {n:g} +- {tol:.3g}: {text}")
+    extra = noise(proc, prints) if quiet else []
+    if extra:
+        problems.append(f"not quiet: {len(extra)} lines besides the block's own prints, e.g.\n"
+                        + "\n".join(line[:300] for line in extra[:5]))
     return problems
 
 
@@ -206,8 +258,12 @@ def test_example_runs_and_says_the_truth(code, cwd, tmp_path):
         if f"{model}.fmu" in code and not (where / f"{model}.fmu").exists():
             pytest.fail(f"{where / model}.fmu missing: run scripts/build-fmus first")
     proc, prints = run_block(code, cwd, tmp_path)
-    problems = check(code, proc, prints)
+    problems = check(code, proc, prints, quiet=cwd == ROOT)   # the README's blocks: quiet too
     assert not problems, "\n".join(problems) + f"\n--- stdout ---\n{proc.stdout[-4000:]}"
+    if cwd == ROOT:
+        problems = [f"line {no}: the stated {figure} changed to {other} still passes"
+                    for no, figure, (other, changed) in changed_figures(code) if not check(changed, proc, prints)]
+        assert not problems, "\n".join(problems)
 
 
 @pytest.mark.parametrize("model", MODELS)
@@ -250,4 +306,48 @@ def test_the_claim_checker_rejects_wrong_claims():
     assert check(code, subprocess.CompletedProcess([], 1, "", "boom"), [(2, "2")])
     assert claims("print(r['v'][-1])   # about -113.1 V at t = 0.05 s")[1][:2] == (-113.1, 0.005 * 113.1)
     assert claims("print(e)  # about 0.00 V")[1][:2] == (0.0, 0.01)
-    assert claims("print(e)  # about 1e-3") == {}    # exponents are not a claim format
+    assert claims("print(e)  # about 1e-3") == {}    # exponents are not an 'about' format
+    # 'prints N': the printed number rounds to N at N's last stated digit
+    code = "x = 38.18851972\nprint(x)  # prints 38.1885 dB\n"
+    assert check(code, ok, [(2, "38.18851972453607")]) == []
+    assert check(code, ok, [(2, "38.1885")]) == []
+    assert check(code, ok, [(2, "38.18846")]) == []
+    assert check(code, ok, [(2, "38.1886")])          # one unit of the last digit off
+    assert check(code, ok, [(2, "38.18844")])         # 'about' would take 38.00 ... 38.38
+    assert check(code.replace("38.1885", "38.196"), ok, [(2, "38.18851972453607")])
+    assert claims("print(e)  # prints 2.5e-08")[1][:2] == (2.5e-08, pytest.approx(5e-10))
+    assert claims("print(n)  # prints 320 V")[1][:2] == (320.0, pytest.approx(0.5))
+    assert check("print(2)  # prints 2.\n", ok, [(1, "2")])   # malformed, not ignored
+    assert [(no, f, c[0]) for no, f, c in changed_figures(code)] == [(2, "38.1885", "38.1886"),
+                                                                      (2, "38.1885", "38.1884")]
+    assert [c[0] for _, _, c in changed_figures("print(e)  # prints 2.5e-08\n")] == ["2.6E-8", "2.4E-8"]
+    assert all(check(c[1], ok, [(2, "38.1885")]) for _, _, c in changed_figures(code))
+    # quiet: nothing but the block's own prints
+    loud = subprocess.CompletedProcess([], 0, "[debug] [FMI Library: FMILIB] Parsing\n38.1885\n", "")
+    assert check(code, loud, [(2, "38.1885")]) == []
+    assert check(code, loud, [(2, "38.1885")], quiet=True)
+    assert check(code, subprocess.CompletedProcess([], 0, "38.1885\n", "Warning\n"), [(2, "38.1885")], quiet=True)
+    assert check(code, subprocess.CompletedProcess([], 0, "38.1885\n", ""), [(2, "38.1885")], quiet=True) == []
+
+
+SSP_TABLE_ROW = re.compile(r"^\| `(?P<name>\w+)\.ssp` [^|]*\|(?P<cells>(?:[^|]*\|){3})", re.M)
+SSP_PRINT = re.compile(r'snrs\["(?P<name>\w+)", "(?P<master>[\w.]+)"\]')
+
+
+def test_readme_ssp_table_is_what_the_example_prints():
+    """*Masters*: the table of the SSP runs states, for each system and master (libcosim, Ecos,
+    fmpy.ssp), the figure that the SSP example's 'prints' claim states, and that the docs test
+    compares with what the example prints."""
+    text = (ROOT / "README.md").read_text(encoding="utf-8")
+    block = next(b for b in readme_blocks() if "simulate_ssp" in b and "CosimExecution" in b)
+    stated = {}
+    for line in block.splitlines():
+        m, p = SSP_PRINT.search(line), CLAIM.match(line)
+        if m and p and p["kind"] == "prints":
+            stated[m["name"], m["master"]] = p["n"]
+    rows = {m["name"]: [c.strip() for c in m["cells"].split("|")[:3]] for m in SSP_TABLE_ROW.finditer(text)}
+    assert len(stated) == 6 and set(rows) == {"Table2Cell", "ThreePhaseDrive"}, (stated, rows)
+    for name, cells in rows.items():
+        for master, cell in zip(("libcosim", "Ecos", "fmpy.ssp"), cells):
+            assert cell == f"{stated[name, master]} dB", \
+                f"README table, {name} / {master}: {cell!r}, the example prints {stated[name, master]}"
