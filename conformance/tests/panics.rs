@@ -9,7 +9,12 @@ use fmu_source::md;
 
 #[test]
 fn a_panic_in_the_step_becomes_an_error_status_and_a_log_message() {
-    let path = fmi_import::release_library("panicking_fmu");
+    let path = fmi_import::library_dir().join(fmi_import::library_file_name("panicking_fmu"));
+    assert!(
+        path.exists(),
+        "{} not found: cargo build --release -p panicking-fmu (scripts/test does)",
+        path.display()
+    );
     for version in VERSIONS {
         for round in 0..3 {
             let lib = AnyLibrary::load(version, &path).unwrap();
