@@ -1,9 +1,13 @@
 //! A panic inside an FMU library never crosses the C ABI: `panicking-fmu` (the export layer
 //! around a model whose every step panics, built for each platform like the FMUs) answers the
-//! step with an error status and a log message naming the panic, refuses what the Error state
+//! step with an error status and a log message naming the panic and where it happened, prints
+//! nothing to standard error (the system simulator's console), refuses what the Error state
 //! refuses, and frees cleanly; the process goes on. scripts/test-platforms runs this under
 //! Wine and qemu-user too, where the unwinder is the target's (SEH tables on Windows x64).
 
+mod common;
+
+use common::capture_stderr;
 use fmi_import::{AnyLibrary, ERROR, OK, VERSIONS};
 use fmu_source::md;
 
@@ -21,7 +25,12 @@ fn a_panic_in_the_step_becomes_an_error_status_and_a_log_message() {
             let (inst, log) = lib.instantiate("panics", md::GUID, false);
             let inst = inst.expect("instance");
             inst.initialize();
-            assert_eq!(inst.do_step(0.0, 1e-3), ERROR, "{version:?}");
+            let (status, stderr) = capture_stderr(|| inst.do_step(0.0, 1e-3));
+            assert_eq!(status, ERROR, "{version:?}");
+            assert_eq!(
+                stderr, "",
+                "{version:?}: the panic printed to standard error"
+            );
             let messages: Vec<String> = log
                 .lock()
                 .unwrap()
@@ -31,7 +40,8 @@ fn a_panic_in_the_step_becomes_an_error_status_and_a_log_message() {
             let step = inst.fname("fmi2DoStep");
             assert!(
                 messages.iter().any(|m| m.contains(&format!(
-                    "{step}: internal error: deliberate panic in the step from t = 0 over 0.001 s"
+                    "{step}: internal error: deliberate panic in the step from t = 0 over 0.001 s \
+                     (at conformance/panicking-fmu/src/lib.rs:"
                 ))),
                 "{version:?} round {round}: {messages:?}"
             );

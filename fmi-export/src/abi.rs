@@ -47,16 +47,50 @@ struct SavedState {
     bytes: Vec<u8>,
 }
 
+/// Where the last panic inside this library happened, for the message of the call that caught
+/// it (taken there at once: nothing is left behind when the library is unloaded).
+static PANIC_LOCATION: std::sync::Mutex<Option<String>> = std::sync::Mutex::new(None);
+
+/// Installs, once per loaded library, a panic hook that records the panic's location instead
+/// of printing to the host's standard error: every panic inside the library is caught at its C
+/// boundary and reported through the master's logger ("…: internal error: <message> (at
+/// <file:line:column>)"), not as lines (and, with RUST_BACKTRACE set, a backtrace) in the
+/// system simulator's console. The exported instantiate functions call it, so it runs only in
+/// an FMU library (each has its own standard library and hook), never in a program that links
+/// the model crates as rlibs (a test harness keeps its own hook).
+pub fn install_panic_hook() {
+    static ONCE: std::sync::Once = std::sync::Once::new();
+    ONCE.call_once(|| {
+        std::panic::set_hook(Box::new(|info| {
+            let at = info
+                .location()
+                .map(|l| format!("{}:{}:{}", l.file(), l.line(), l.column()));
+            if let Ok(mut slot) = PANIC_LOCATION.lock() {
+                *slot = at;
+            }
+        }))
+    });
+}
+
+/// The message of a caught panic, with where it happened if the hook recorded it.
 pub fn panic_message(p: Box<dyn std::any::Any + Send>) -> String {
-    p.downcast_ref::<&str>()
+    let text = p
+        .downcast_ref::<&str>()
         .map(|s| s.to_string())
         .or_else(|| p.downcast_ref::<String>().cloned())
-        .unwrap_or_else(|| "unknown panic".into())
+        .unwrap_or_else(|| "unknown panic".into());
+    let at = PANIC_LOCATION.lock().ok().and_then(|mut slot| slot.take());
+    match at {
+        Some(at) => format!("{text} (at {at})"),
+        None => text,
+    }
 }
 
 /// Runs `f` and turns a panic into `None` (for the functions that have no instance yet).
 pub fn guard<T>(f: impl FnOnce() -> T) -> Option<T> {
-    catch_unwind(AssertUnwindSafe(f)).ok()
+    catch_unwind(AssertUnwindSafe(f))
+        .map_err(|p| drop(panic_message(p))) // clears the recorded location
+        .ok()
 }
 
 /// A new instance handle for the master.

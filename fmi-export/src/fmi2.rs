@@ -685,6 +685,7 @@ macro_rules! export_fmi2 {
                 visible: Fmi2Boolean,
                 logging_on: Fmi2Boolean,
             ) -> Fmi2Component {
+                $crate::abi::install_panic_hook();
                 ffi::instantiate::<M>(
                     name, fmu_type, guid, resources, functions, visible, logging_on,
                 )

@@ -791,6 +791,7 @@ macro_rules! export_fmi3 {
                 log_message: Fmi3LogMessageCallback,
                 intermediate_update: Fmi3IntermediateUpdateCallback,
             ) -> Fmi3Instance {
+                $crate::abi::install_panic_hook();
                 f3::instantiate_co_simulation::<M>(
                     name,
                     token,

@@ -234,6 +234,7 @@ macro_rules! export_fmi3_me {
             env: Fmi3InstanceEnvironment,
             log_message: Fmi3LogMessageCallback,
         ) -> Inst {
+            $crate::abi::install_panic_hook();
             $crate::fmi3_me::instantiate_model_exchange::<$model>(
                 name,
                 token,
