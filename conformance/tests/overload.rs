@@ -7,10 +7,10 @@
 mod common;
 
 use common::*;
+use deltasigma::modulator::Modulator;
+use deltasigma::{impulse_l1_norm, Ntf};
 use fmi_import::{Instance, OK, WARNING};
-use fmu_modulator::design::{impulse_l1_norm, Ntf};
 use fmu_modulator::md::{ntfdesign, vr};
-use fmu_modulator::modulator::Modulator;
 
 const V_FS: f64 = 320.0;
 

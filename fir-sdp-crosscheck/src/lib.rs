@@ -1,5 +1,5 @@
 //! The KYP SDP of the motor-aware FIR NTF: an independent formulation of the design that
-//! `fmu_modulator::fir` computes by exchange, polish and duality certificate, solved here
+//! `deltasigma::fir` computes by exchange, polish and duality certificate, solved here
 //! with Clarabel's PSD cone (and so with BLAS and LAPACK, which the FMU does not link).
 //!
 //! Bounded-real lemma for the shift-register realization of B(z) = Σ b_i z⁻ⁱ (x_i[k] =
@@ -15,15 +15,15 @@
 //! upper-triangular vectorization (off-diagonal entries ×√2).
 //!
 //! The design minimizes bᵀQb subject to this LMI, Q Toeplitz from the weighted
-//! autocorrelation of the motor admittance Ŷ (`fmu_modulator::noise::weighted_autocorrelation`).
+//! autocorrelation of the motor admittance Ŷ (`deltasigma::noise::weighted_autocorrelation`).
 //! The LMI costs Clarabel a dense (m+2)(m+3)/2-square PSD block in every KKT factorization:
 //! 2 ms at order 8, 0.8–1.2 s at 32, 50–100 s at 64.
 
 use clarabel::algebra::CscMatrix;
 use clarabel::solver::{DefaultSettings, DefaultSolver, IPSolver, SolverStatus, SupportedConeT};
+use deltasigma::fir::MAX_FIR_ORDER;
+use deltasigma::noise::{peak_gain, weighted_autocorrelation};
 use drive_math::Rational;
-use fmu_modulator::fir::MAX_FIR_ORDER;
-use fmu_modulator::noise::{peak_gain, weighted_autocorrelation};
 
 // Links the static BLAS and LAPACK that Clarabel's PSD cone calls (see lapack-static/build.rs).
 use lapack_static as _;

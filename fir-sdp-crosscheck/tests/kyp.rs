@@ -1,10 +1,10 @@
 //! The two exact methods agree: the FMU's certified exchange design of the motor-aware FIR
 //! NTF and the KYP SDP, on the paper's motor.
 
+use deltasigma::fir::{fir_weight, synthesize_motor_fir, synthesize_motor_fir_with_report};
+use deltasigma::noise::{peak_gain, weighted_autocorrelation};
 use drive_math::{ElectricalParams, Rational};
 use fir_sdp_crosscheck::{design_kyp, solver_settings, OBJECTIVE_SCALE};
-use fmu_modulator::fir::{fir_weight, synthesize_motor_fir, synthesize_motor_fir_with_report};
-use fmu_modulator::noise::{peak_gain, weighted_autocorrelation};
 use std::time::Instant;
 
 const FS: f64 = 1e5;

@@ -5,7 +5,7 @@
 
 use crate::platform::Platform;
 use crate::ModelDescription;
-use fmi_export::{type_name, FmiVersion, VarType};
+use fmi_export::{type_name, Causality, FmiVersion, VarType};
 
 fn escape(s: &str) -> String {
     s.replace('&', "&amp;")
@@ -20,7 +20,7 @@ fn fmi3_usage(md: &ModelDescription, time_vr: u32) -> String {
     let output = md
         .variables
         .iter()
-        .find(|v| v.causality == "output" && v.var_type == VarType::Real)
+        .find(|v| v.causality == Causality::Output && v.var_type == VarType::Real)
         .map(|v| v.name.as_str())
         .unwrap_or("time");
     let id = &md.model_identifier;
@@ -78,8 +78,8 @@ fn variable_row(v: &crate::Variable, ty: &str) -> String {
         escape(&v.name),
         v.value_reference,
         escape(ty),
-        escape(&v.causality),
-        escape(&v.variability),
+        escape(v.causality.name()),
+        escape(v.variability.name()),
         escape(v.start.as_deref().unwrap_or("")),
         escape(v.unit.as_deref().unwrap_or("")),
         escape(&v.description)
@@ -151,8 +151,8 @@ pub fn index_html(
                 name: v.name.clone(),
                 value_reference: v.value_reference,
                 var_type: VarType::Real,
-                causality: v.causality.clone(),
-                variability: v.variability.clone(),
+                causality: v.causality,
+                variability: v.variability,
                 start: v.start.clone(),
                 unit: v.unit.clone(),
                 declared_type: None,

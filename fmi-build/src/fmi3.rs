@@ -10,7 +10,7 @@
 //! codes (`fmi2Error`, `fmi2ExitInitializationMode`) name the FMI 3.0 ones.
 
 use crate::dom::{self, Element};
-use fmi_export::{type_name, FmiVersion, VarType};
+use fmi_export::{type_name, Causality, FmiVersion, VarType};
 use std::collections::HashMap;
 use std::fmt::Write as _;
 
@@ -128,10 +128,60 @@ const FALSE: Option<&[&str]> = Some(&["false"]);
 pub fn model_description(xml: &str) -> Result<String, String> {
     let md = crate::parse(xml)?;
     let root = dom::parse(xml)?;
-    let guid = crate::instantiation_token(xml);
     let mut s = String::from("<?xml version=\"1.0\" encoding=\"UTF-8\"?>\n<fmiModelDescription");
-    let root_attrs = attributes(
+    write_root_attributes(&mut s, &root, &crate::instantiation_token(xml))?;
+    only_children(
         &root,
+        "fmiModelDescription",
+        &[
+            "ModelExchange",
+            "CoSimulation",
+            "UnitDefinitions",
+            "LogCategories",
+            "DefaultExperiment",
+            "VendorAnnotations",
+            "ModelVariables",
+            "ModelStructure",
+        ],
+    )?;
+    if let Some(me) = root.child("ModelExchange") {
+        write_model_exchange(&mut s, me)?;
+    }
+    write_co_simulation(
+        &mut s,
+        root.child("CoSimulation").ok_or("no <CoSimulation>")?,
+    )?;
+    write_unit_definitions(&mut s, root.child("UnitDefinitions"))?;
+    if let Some(cats) = root.child("LogCategories") {
+        write_log_categories(&mut s, cats)?;
+    }
+    if let Some(de) = root.child("DefaultExperiment") {
+        write_default_experiment(&mut s, de)?;
+    }
+    let vars = root.child("ModelVariables").ok_or("no <ModelVariables>")?;
+    let vr_of_index = value_references_by_index(vars);
+    write_model_variables(
+        &mut s,
+        &md,
+        vars,
+        &vr_of_index,
+        root.child("VendorAnnotations"),
+    )?;
+    write_model_structure(
+        &mut s,
+        &md,
+        root.child("ModelStructure").ok_or("no <ModelStructure>")?,
+        &vr_of_index,
+    )?;
+    write_annotations(&mut s, xml, root.child("VendorAnnotations"))?;
+    s.push_str("</fmiModelDescription>\n");
+    Ok(s)
+}
+
+/// The root's attributes, `instantiationToken` right after `modelName`.
+fn write_root_attributes(s: &mut String, root: &Element, guid: &str) -> Result<(), String> {
+    let root_attrs = attributes(
+        root,
         "fmiModelDescription",
         &[
             ("fmiVersion", Map::Drop(Some(&["2.0"]))),
@@ -156,50 +206,39 @@ pub fn model_description(xml: &str) -> Result<String, String> {
         }
     }
     s.push_str(">\n");
-    only_children(
-        &root,
-        "fmiModelDescription",
+    Ok(())
+}
+
+/// ModelExchange: no events, no directional derivatives; fmi3CompletedIntegratorStep is not
+/// needed (the layer answers it all the same).
+fn write_model_exchange(s: &mut String, me: &Element) -> Result<(), String> {
+    let me_attrs = attributes(
+        me,
+        "ModelExchange",
         &[
-            "ModelExchange",
-            "CoSimulation",
-            "UnitDefinitions",
-            "LogCategories",
-            "DefaultExperiment",
-            "VendorAnnotations",
-            "ModelVariables",
-            "ModelStructure",
+            ("modelIdentifier", Map::Keep),
+            ("needsExecutionTool", Map::Keep),
+            ("canBeInstantiatedOnlyOncePerProcess", Map::Keep),
+            ("canGetAndSetFMUstate", Map::Rename("canGetAndSetFMUState")),
+            ("canSerializeFMUstate", Map::Rename("canSerializeFMUState")),
+            ("providesDirectionalDerivative", Map::Drop(FALSE)),
+            (
+                "completedIntegratorStepNotNeeded",
+                Map::Drop(Some(&["true"])),
+            ),
+            ("canNotUseMemoryManagementFunctions", Map::Drop(None)),
         ],
     )?;
-
-    // ModelExchange: no events, no directional derivatives; fmi3CompletedIntegratorStep is
-    // not needed (the layer answers it all the same).
-    if let Some(me) = root.child("ModelExchange") {
-        let me_attrs = attributes(
-            me,
-            "ModelExchange",
-            &[
-                ("modelIdentifier", Map::Keep),
-                ("needsExecutionTool", Map::Keep),
-                ("canBeInstantiatedOnlyOncePerProcess", Map::Keep),
-                ("canGetAndSetFMUstate", Map::Rename("canGetAndSetFMUState")),
-                ("canSerializeFMUstate", Map::Rename("canSerializeFMUState")),
-                ("providesDirectionalDerivative", Map::Drop(FALSE)),
-                (
-                    "completedIntegratorStepNotNeeded",
-                    Map::Drop(Some(&["true"])),
-                ),
-                ("canNotUseMemoryManagementFunctions", Map::Drop(None)),
-            ],
-        )?;
-        s.push_str("\n  <ModelExchange");
-        for (k, v) in &me_attrs {
-            write!(s, "\n    {k}=\"{}\"", escape(v)).unwrap();
-        }
-        s.push_str("\n    needsCompletedIntegratorStep=\"false\"\n    providesDirectionalDerivatives=\"false\"/>\n");
+    s.push_str("\n  <ModelExchange");
+    for (k, v) in &me_attrs {
+        write!(s, "\n    {k}=\"{}\"", escape(v)).unwrap();
     }
+    s.push_str("\n    needsCompletedIntegratorStep=\"false\"\n    providesDirectionalDerivatives=\"false\"/>\n");
+    Ok(())
+}
 
-    // CoSimulation: what the layer implements, without Event Mode.
-    let cs = root.child("CoSimulation").ok_or("no <CoSimulation>")?;
+/// CoSimulation: what the layer implements, without Event Mode.
+fn write_co_simulation(s: &mut String, cs: &Element) -> Result<(), String> {
     let cs_attrs = attributes(
         cs,
         "CoSimulation",
@@ -223,10 +262,12 @@ pub fn model_description(xml: &str) -> Result<String, String> {
         write!(s, "\n    {k}=\"{}\"", escape(v)).unwrap();
     }
     s.push_str("\n    providesDirectionalDerivatives=\"false\"\n    maxOutputDerivativeOrder=\"0\"\n    hasEventMode=\"false\"\n    providesIntermediateUpdate=\"false\"\n    mightReturnEarlyFromDoStep=\"false\"/>\n");
+    Ok(())
+}
 
-    // UnitDefinitions, plus the second for `time` if the source has none.
+/// UnitDefinitions, plus the second for `time` if the source has none.
+fn write_unit_definitions(s: &mut String, units: Option<&Element>) -> Result<(), String> {
     s.push_str("\n  <UnitDefinitions>\n");
-    let units = root.child("UnitDefinitions");
     let mut has_seconds = false;
     for u in units.iter().flat_map(|u| u.children.iter()) {
         if u.name != "Unit" {
@@ -235,41 +276,14 @@ pub fn model_description(xml: &str) -> Result<String, String> {
         let a = attributes(u, "Unit", &[("name", Map::Keep)])?;
         has_seconds |= u.attr("name") == Some("s");
         s.push_str("    <Unit");
-        write_attrs(&mut s, &a);
+        write_attrs(s, &a);
         if u.children.is_empty() {
             s.push_str("/>\n");
             continue;
         }
         s.push('>');
         for b in &u.children {
-            let keep = |n: &'static str| (n, Map::Keep);
-            let a = match b.name.as_str() {
-                "BaseUnit" => attributes(
-                    b,
-                    "BaseUnit",
-                    &[
-                        keep("kg"),
-                        keep("m"),
-                        keep("s"),
-                        keep("A"),
-                        keep("K"),
-                        keep("mol"),
-                        keep("cd"),
-                        keep("rad"),
-                        keep("factor"),
-                        keep("offset"),
-                    ],
-                )?,
-                "DisplayUnit" => attributes(
-                    b,
-                    "DisplayUnit",
-                    &[keep("name"), keep("factor"), keep("offset")],
-                )?,
-                other => return Err(format!("<{other}> in Unit")),
-            };
-            write!(s, "<{}", b.name).unwrap();
-            write_attrs(&mut s, &a);
-            s.push_str("/>");
+            write_unit_child(s, b)?;
         }
         s.push_str("</Unit>\n");
     }
@@ -277,43 +291,95 @@ pub fn model_description(xml: &str) -> Result<String, String> {
         s.push_str("    <Unit name=\"s\"><BaseUnit s=\"1\"/></Unit>\n");
     }
     s.push_str("  </UnitDefinitions>\n");
+    Ok(())
+}
 
-    if let Some(cats) = root.child("LogCategories") {
-        only_children(cats, "LogCategories", &["Category"])?;
-        s.push_str("\n  <LogCategories>\n");
-        for c in &cats.children {
-            let a = attributes(
-                c,
-                "Category",
-                &[("name", Map::Keep), ("description", Map::Text)],
-            )?;
-            s.push_str("    <Category");
-            write_attrs(&mut s, &a);
-            s.push_str("/>\n");
-        }
-        s.push_str("  </LogCategories>\n");
-    }
-
-    if let Some(de) = root.child("DefaultExperiment") {
-        let keep = |n: &'static str| (n, Map::Keep);
-        let a = attributes(
-            de,
-            "DefaultExperiment",
+/// A unit's `BaseUnit` or `DisplayUnit`, attributes as they are.
+fn write_unit_child(s: &mut String, b: &Element) -> Result<(), String> {
+    let keep = |n: &'static str| (n, Map::Keep);
+    let a = match b.name.as_str() {
+        "BaseUnit" => attributes(
+            b,
+            "BaseUnit",
             &[
-                keep("startTime"),
-                keep("stopTime"),
-                keep("tolerance"),
-                keep("stepSize"),
+                keep("kg"),
+                keep("m"),
+                keep("s"),
+                keep("A"),
+                keep("K"),
+                keep("mol"),
+                keep("cd"),
+                keep("rad"),
+                keep("factor"),
+                keep("offset"),
             ],
+        )?,
+        "DisplayUnit" => attributes(
+            b,
+            "DisplayUnit",
+            &[keep("name"), keep("factor"), keep("offset")],
+        )?,
+        other => return Err(format!("<{other}> in Unit")),
+    };
+    write!(s, "<{}", b.name).unwrap();
+    write_attrs(s, &a);
+    s.push_str("/>");
+    Ok(())
+}
+
+fn write_log_categories(s: &mut String, cats: &Element) -> Result<(), String> {
+    only_children(cats, "LogCategories", &["Category"])?;
+    s.push_str("\n  <LogCategories>\n");
+    for c in &cats.children {
+        let a = attributes(
+            c,
+            "Category",
+            &[("name", Map::Keep), ("description", Map::Text)],
         )?;
-        s.push_str("\n  <DefaultExperiment");
-        write_attrs(&mut s, &a);
+        s.push_str("    <Category");
+        write_attrs(s, &a);
         s.push_str("/>\n");
     }
+    s.push_str("  </LogCategories>\n");
+    Ok(())
+}
 
-    // ModelVariables: `time` first, then the source's in its order.
-    let time_vr = crate::time_value_reference(&md);
-    let vars = root.child("ModelVariables").ok_or("no <ModelVariables>")?;
+fn write_default_experiment(s: &mut String, de: &Element) -> Result<(), String> {
+    let keep = |n: &'static str| (n, Map::Keep);
+    let a = attributes(
+        de,
+        "DefaultExperiment",
+        &[
+            keep("startTime"),
+            keep("stopTime"),
+            keep("tolerance"),
+            keep("stepSize"),
+        ],
+    )?;
+    s.push_str("\n  <DefaultExperiment");
+    write_attrs(s, &a);
+    s.push_str("/>\n");
+    Ok(())
+}
+
+/// FMI 2.0's one-based variable index → value reference (FMI 3.0 refers by value reference).
+fn value_references_by_index(vars: &Element) -> HashMap<usize, u32> {
+    vars.children
+        .iter()
+        .enumerate()
+        .filter_map(|(i, sv)| Some((i + 1, sv.attr("valueReference")?.parse().ok()?)))
+        .collect()
+}
+
+/// ModelVariables: `time` first, then the source's in its order, then the FMI-3-only ones.
+fn write_model_variables(
+    s: &mut String,
+    md: &crate::ModelDescription,
+    vars: &Element,
+    vr_of_index: &HashMap<usize, u32>,
+    vendor_annotations: Option<&Element>,
+) -> Result<(), String> {
+    let time_vr = crate::time_value_reference(md);
     only_children(vars, "ModelVariables", &["ScalarVariable"])?;
     s.push_str("\n  <ModelVariables>\n");
     writeln!(
@@ -321,125 +387,147 @@ pub fn model_description(xml: &str) -> Result<String, String> {
         "    <Float64 name=\"time\" valueReference=\"{time_vr}\" causality=\"independent\" variability=\"continuous\" description=\"{TIME_DESCRIPTION}\" unit=\"s\"/>"
     )
     .unwrap();
-    let vr_of_index: HashMap<usize, u32> = vars
-        .children
-        .iter()
-        .enumerate()
-        .filter_map(|(i, sv)| Some((i + 1, sv.attr("valueReference")?.parse().ok()?)))
-        .collect();
     for (i, sv) in vars.children.iter().enumerate() {
-        let name = sv.attr("name").unwrap_or("?");
-        let whose = format!("variable {name}");
-        let common = attributes(
-            sv,
-            &whose,
-            &[
-                ("name", Map::Keep),
-                ("valueReference", Map::Keep),
-                ("causality", Map::Keep),
-                ("variability", Map::Keep),
-                ("initial", Map::Keep),
-                ("description", Map::Text),
-                ("canHandleMultipleSetPerTimeInstant", Map::Keep),
-            ],
-        )?;
-        if sv.attr("causality") == Some("independent") {
-            return Err(format!(
-                "{whose}: the layer provides the independent variable `time` itself"
-            ));
-        }
-        if !vr_of_index.contains_key(&(i + 1)) {
-            return Err(format!("{whose}: bad valueReference"));
-        }
-        only_children(sv, &whose, &["Real", "Integer", "Boolean", "String"])?;
-        let [ty] = sv.children.as_slice() else {
-            return Err(format!("{whose}: exactly one type element expected"));
-        };
-        let no_types = Map::Refuse("TypeDefinitions are not carried to FMI 3.0 by fmi-build");
-        let (var_type, type_attrs) = match ty.name.as_str() {
-            "Real" => (
-                VarType::Real,
-                attributes(
-                    ty,
-                    &whose,
-                    &[
-                        ("declaredType", no_types),
-                        ("quantity", Map::Keep),
-                        ("unit", Map::Keep),
-                        ("displayUnit", Map::Keep),
-                        ("relativeQuantity", Map::Keep),
-                        ("min", Map::Keep),
-                        ("max", Map::Keep),
-                        ("nominal", Map::Keep),
-                        ("unbounded", Map::Keep),
-                        ("start", Map::Keep),
-                        // an index in FMI 2.0, a value reference in FMI 3.0 (below)
-                        ("derivative", Map::Keep),
-                        ("reinit", Map::Refuse("the models have no events")),
-                    ],
-                )?
-                .into_iter()
-                .map(|(k, v)| match k.as_str() {
-                    "derivative" => v
-                        .parse()
-                        .ok()
-                        .and_then(|i: usize| vr_of_index.get(&i))
-                        .map(|vr| (k, vr.to_string()))
-                        .ok_or_else(|| format!("{whose}: bad derivative index {v}")),
-                    _ => Ok((k, v)),
-                })
-                .collect::<Result<Vec<_>, String>>()?,
-            ),
-            "Integer" => (
-                VarType::Integer,
-                attributes(
-                    ty,
-                    &whose,
-                    &[
-                        ("declaredType", no_types),
-                        ("quantity", Map::Keep),
-                        ("min", Map::Keep),
-                        ("max", Map::Keep),
-                        ("start", Map::Keep),
-                    ],
-                )?,
-            ),
-            "Boolean" => (
-                VarType::Boolean,
-                attributes(
-                    ty,
-                    &whose,
-                    &[("declaredType", no_types), ("start", Map::Keep)],
-                )?,
-            ),
-            _ => (
-                VarType::String,
-                attributes(
-                    ty,
-                    &whose,
-                    &[("declaredType", no_types), ("start", Map::Keep)],
-                )?,
-            ),
-        };
-        let tag = type_name(FmiVersion::Fmi3, var_type);
-        write!(s, "    <{tag}").unwrap();
-        write_attrs(&mut s, &common);
-        if var_type == VarType::String {
-            // FMI 3.0: the start value of a String is a child element.
-            match type_attrs.iter().find(|(k, _)| k == "start") {
-                Some((_, v)) => writeln!(s, "><Start value=\"{}\"/></String>", escape(v)).unwrap(),
-                None => s.push_str("/>\n"),
-            }
-        } else {
-            write_attrs(&mut s, &type_attrs);
-            s.push_str("/>\n");
-        }
+        write_scalar_variable(s, sv, i + 1, vr_of_index)?;
     }
-    write_fmi3_variables(&mut s, &md, root.child("VendorAnnotations"))?;
+    write_fmi3_variables(s, md, vendor_annotations)?;
     s.push_str("  </ModelVariables>\n");
+    Ok(())
+}
 
-    // ModelStructure: by value reference.
-    let ms = root.child("ModelStructure").ok_or("no <ModelStructure>")?;
+/// One FMI 2.0 ScalarVariable (one-based `index`) as its FMI 3.0 element.
+fn write_scalar_variable(
+    s: &mut String,
+    sv: &Element,
+    index: usize,
+    vr_of_index: &HashMap<usize, u32>,
+) -> Result<(), String> {
+    let name = sv.attr("name").unwrap_or("?");
+    let whose = format!("variable {name}");
+    let common = attributes(
+        sv,
+        &whose,
+        &[
+            ("name", Map::Keep),
+            ("valueReference", Map::Keep),
+            ("causality", Map::Keep),
+            ("variability", Map::Keep),
+            ("initial", Map::Keep),
+            ("description", Map::Text),
+            ("canHandleMultipleSetPerTimeInstant", Map::Keep),
+        ],
+    )?;
+    if sv.attr("causality") == Some("independent") {
+        return Err(format!(
+            "{whose}: the layer provides the independent variable `time` itself"
+        ));
+    }
+    if !vr_of_index.contains_key(&index) {
+        return Err(format!("{whose}: bad valueReference"));
+    }
+    only_children(sv, &whose, &["Real", "Integer", "Boolean", "String"])?;
+    let [ty] = sv.children.as_slice() else {
+        return Err(format!("{whose}: exactly one type element expected"));
+    };
+    let (var_type, type_attrs) = type_attributes(ty, &whose, vr_of_index)?;
+    let tag = type_name(FmiVersion::Fmi3, var_type);
+    write!(s, "    <{tag}").unwrap();
+    write_attrs(s, &common);
+    if var_type == VarType::String {
+        // FMI 3.0: the start value of a String is a child element.
+        match type_attrs.iter().find(|(k, _)| k == "start") {
+            Some((_, v)) => writeln!(s, "><Start value=\"{}\"/></String>", escape(v)).unwrap(),
+            None => s.push_str("/>\n"),
+        }
+    } else {
+        write_attrs(s, &type_attrs);
+        s.push_str("/>\n");
+    }
+    Ok(())
+}
+
+/// The type element's attributes (`Real`, `Integer`, `Boolean`, `String`), a Real's
+/// `derivative` index turned into a value reference.
+fn type_attributes(
+    ty: &Element,
+    whose: &str,
+    vr_of_index: &HashMap<usize, u32>,
+) -> Result<(VarType, Vec<(String, String)>), String> {
+    let no_types = Map::Refuse("TypeDefinitions are not carried to FMI 3.0 by fmi-build");
+    Ok(match ty.name.as_str() {
+        "Real" => (
+            VarType::Real,
+            attributes(
+                ty,
+                whose,
+                &[
+                    ("declaredType", no_types),
+                    ("quantity", Map::Keep),
+                    ("unit", Map::Keep),
+                    ("displayUnit", Map::Keep),
+                    ("relativeQuantity", Map::Keep),
+                    ("min", Map::Keep),
+                    ("max", Map::Keep),
+                    ("nominal", Map::Keep),
+                    ("unbounded", Map::Keep),
+                    ("start", Map::Keep),
+                    // an index in FMI 2.0, a value reference in FMI 3.0 (below)
+                    ("derivative", Map::Keep),
+                    ("reinit", Map::Refuse("the models have no events")),
+                ],
+            )?
+            .into_iter()
+            .map(|(k, v)| match k.as_str() {
+                "derivative" => v
+                    .parse()
+                    .ok()
+                    .and_then(|i: usize| vr_of_index.get(&i))
+                    .map(|vr| (k, vr.to_string()))
+                    .ok_or_else(|| format!("{whose}: bad derivative index {v}")),
+                _ => Ok((k, v)),
+            })
+            .collect::<Result<Vec<_>, String>>()?,
+        ),
+        "Integer" => (
+            VarType::Integer,
+            attributes(
+                ty,
+                whose,
+                &[
+                    ("declaredType", no_types),
+                    ("quantity", Map::Keep),
+                    ("min", Map::Keep),
+                    ("max", Map::Keep),
+                    ("start", Map::Keep),
+                ],
+            )?,
+        ),
+        "Boolean" => (
+            VarType::Boolean,
+            attributes(
+                ty,
+                whose,
+                &[("declaredType", no_types), ("start", Map::Keep)],
+            )?,
+        ),
+        _ => (
+            VarType::String,
+            attributes(
+                ty,
+                whose,
+                &[("declaredType", no_types), ("start", Map::Keep)],
+            )?,
+        ),
+    })
+}
+
+/// ModelStructure by value reference, the FMI-3-only outputs (block ports) with the source's.
+fn write_model_structure(
+    s: &mut String,
+    md: &crate::ModelDescription,
+    ms: &Element,
+    vr_of_index: &HashMap<usize, u32>,
+) -> Result<(), String> {
     only_children(
         ms,
         "ModelStructure",
@@ -452,45 +540,12 @@ pub fn model_description(xml: &str) -> Result<String, String> {
         ("InitialUnknowns", "InitialUnknown"),
     ] {
         for u in ms.children_named(section).flat_map(|x| x.children.iter()) {
-            let whose = format!("ModelStructure/{section}");
-            attributes(
-                u,
-                &whose,
-                &[
-                    ("index", Map::Keep),
-                    ("dependencies", Map::Keep),
-                    ("dependenciesKind", Map::Keep),
-                ],
-            )?;
-            let vr = |idx: &str| -> Result<u32, String> {
-                idx.parse()
-                    .ok()
-                    .and_then(|i: usize| vr_of_index.get(&i).copied())
-                    .ok_or_else(|| format!("{whose}: bad index {idx}"))
-            };
-            write!(
-                s,
-                "    <{tag} valueReference=\"{}\"",
-                vr(u.attr("index").unwrap_or(""))?
-            )
-            .unwrap();
-            if let Some(deps) = u.attr("dependencies") {
-                let vrs: Result<Vec<String>, String> = deps
-                    .split_whitespace()
-                    .map(|d| vr(d).map(|v| v.to_string()))
-                    .collect();
-                write!(s, " dependencies=\"{}\"", vrs?.join(" ")).unwrap();
-            }
-            if let Some(kinds) = u.attr("dependenciesKind") {
-                write!(s, " dependenciesKind=\"{}\"", escape(kinds)).unwrap();
-            }
-            s.push_str("/>\n");
+            write_unknown(s, u, section, tag, vr_of_index)?;
         }
-        // the FMI-3-only outputs (block ports)
         let fmi3_outputs = md
             .fmi3_variables
             .iter()
-            .filter(|v| v.causality == "output" && section != "Derivatives");
+            .filter(|v| v.causality == Causality::Output && section != "Derivatives");
         for v in fmi3_outputs {
             let deps = if tag == "Output" {
                 " dependencies=\"\""
@@ -506,15 +561,62 @@ pub fn model_description(xml: &str) -> Result<String, String> {
         }
     }
     s.push_str("  </ModelStructure>\n");
+    Ok(())
+}
 
-    // VendorAnnotations/Tool → Annotations/Annotation, content verbatim.
-    let tools: Vec<&Element> = root
-        .child("VendorAnnotations")
+/// One `Unknown` of ModelStructure's `section`, indices turned into value references.
+fn write_unknown(
+    s: &mut String,
+    u: &Element,
+    section: &str,
+    tag: &str,
+    vr_of_index: &HashMap<usize, u32>,
+) -> Result<(), String> {
+    let whose = format!("ModelStructure/{section}");
+    attributes(
+        u,
+        &whose,
+        &[
+            ("index", Map::Keep),
+            ("dependencies", Map::Keep),
+            ("dependenciesKind", Map::Keep),
+        ],
+    )?;
+    let vr = |idx: &str| -> Result<u32, String> {
+        idx.parse()
+            .ok()
+            .and_then(|i: usize| vr_of_index.get(&i).copied())
+            .ok_or_else(|| format!("{whose}: bad index {idx}"))
+    };
+    write!(
+        s,
+        "    <{tag} valueReference=\"{}\"",
+        vr(u.attr("index").unwrap_or(""))?
+    )
+    .unwrap();
+    if let Some(deps) = u.attr("dependencies") {
+        let vrs: Result<Vec<String>, String> = deps
+            .split_whitespace()
+            .map(|d| vr(d).map(|v| v.to_string()))
+            .collect();
+        write!(s, " dependencies=\"{}\"", vrs?.join(" ")).unwrap();
+    }
+    if let Some(kinds) = u.attr("dependenciesKind") {
+        write!(s, " dependenciesKind=\"{}\"", escape(kinds)).unwrap();
+    }
+    s.push_str("/>\n");
+    Ok(())
+}
+
+/// VendorAnnotations/Tool → Annotations/Annotation, content verbatim (fmi-build's own tool
+/// section is what [`write_fmi3_variables`] turned into variables).
+fn write_annotations(s: &mut String, xml: &str, va: Option<&Element>) -> Result<(), String> {
+    let tools: Vec<&Element> = va
         .iter()
         .flat_map(|va| va.children.iter())
         .filter(|t| t.attr("name") != Some(crate::FMI3_TOOL))
         .collect();
-    if let Some(va) = root.child("VendorAnnotations") {
+    if let Some(va) = va {
         only_children(va, "VendorAnnotations", &["Tool"])?;
     }
     if !tools.is_empty() {
@@ -526,13 +628,12 @@ pub fn model_description(xml: &str) -> Result<String, String> {
                 &[("name", Map::Rename("type"))],
             )?;
             s.push_str("    <Annotation");
-            write_attrs(&mut s, &a);
+            write_attrs(s, &a);
             writeln!(s, ">{}</Annotation>", &xml[tool.inner.clone()]).unwrap();
         }
         s.push_str("  </Annotations>\n");
     }
-    s.push_str("</fmiModelDescription>\n");
-    Ok(s)
+    Ok(())
 }
 
 /// The variables of the FMI-3-only section ([`crate::FMI3_TOOL`]), as FMI 3.0 elements: the
@@ -639,7 +740,10 @@ mod tests {
                 .unwrap()
                 .children_named("Output")
                 .count();
-            let block_outputs = md.fmi3_variables.iter().filter(|v| v.causality == "output");
+            let block_outputs = md
+                .fmi3_variables
+                .iter()
+                .filter(|v| v.causality == Causality::Output);
             assert_eq!(outputs, md.outputs.len() + block_outputs.count());
             assert!(!out.contains(crate::FMI3_TOOL) && !out.contains("replaces="));
         }

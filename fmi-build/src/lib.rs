@@ -6,7 +6,7 @@
 //! the GUID in the binary, the FMI 2.0 `guid` and the FMI 3.0 `instantiationToken` cannot
 //! differ.
 
-pub use fmi_export::VarType;
+pub use fmi_export::{Causality, VarType, Variability};
 use std::collections::{BTreeMap, HashSet};
 use std::fmt::Write as _;
 
@@ -25,13 +25,25 @@ pub struct Selector {
     pub items: Vec<(String, i32, String)>,
 }
 
+/// The causality a description's attribute names (`local` where it names none).
+fn causality_of(name: &str, attr: Option<&str>) -> Result<Causality, String> {
+    let a = attr.unwrap_or("local");
+    Causality::from_name(a).ok_or_else(|| format!("{name}: unknown causality {a:?}"))
+}
+
+/// The variability a description's attribute names (`continuous` where it names none).
+fn variability_of(name: &str, attr: Option<&str>) -> Result<Variability, String> {
+    let a = attr.unwrap_or("continuous");
+    Variability::from_name(a).ok_or_else(|| format!("{name}: unknown variability {a:?}"))
+}
+
 #[derive(Clone, Debug)]
 pub struct Variable {
     pub name: String,
     pub value_reference: u32,
     pub var_type: VarType,
-    pub causality: String,
-    pub variability: String,
+    pub causality: Causality,
+    pub variability: Variability,
     pub start: Option<String>,
     pub unit: Option<String>,
     pub declared_type: Option<String>,
@@ -57,8 +69,8 @@ pub struct Fmi3Variable {
     pub tag: String,
     pub name: String,
     pub value_reference: u32,
-    pub causality: String,
-    pub variability: String,
+    pub causality: Causality,
+    pub variability: Variability,
     pub start: Option<String>,
     pub min: Option<String>,
     pub max: Option<String>,
@@ -160,8 +172,8 @@ fn parse_fmi3(root: &dom::Element, md: &mut ModelDescription) -> Result<(), Stri
                 value_reference: a("valueReference")
                     .and_then(|v| v.parse().ok())
                     .ok_or_else(|| format!("{name}: bad valueReference"))?,
-                causality: a("causality").unwrap_or_else(|| "local".into()),
-                variability: a("variability").unwrap_or_else(|| "continuous".into()),
+                causality: causality_of(&name, a("causality").as_deref())?,
+                variability: variability_of(&name, a("variability").as_deref())?,
                 start: a("start"),
                 min: a("min"),
                 max: a("max"),
@@ -220,8 +232,8 @@ fn check_fmi3(md: &ModelDescription) -> Result<(), String> {
         let num = |x: &Option<String>| x.as_deref().and_then(|s| s.parse::<u64>().ok());
         match (v.tag.as_str(), &v.dimension) {
             ("UInt64", _) => {
-                if v.causality != "structuralParameter"
-                    || v.variability != "fixed"
+                if v.causality != Causality::StructuralParameter
+                    || v.variability != Variability::Fixed
                     || v.dimension.is_some()
                 {
                     return Err(format!(
@@ -242,28 +254,29 @@ fn check_fmi3(md: &ModelDescription) -> Result<(), String> {
                         "{n}: Dimension variable {d} is not the structural parameter"
                     ));
                 }
-                if !matches!(v.causality.as_str(), "input" | "output")
-                    || v.variability != "continuous"
+                if !matches!(v.causality, Causality::Input | Causality::Output)
+                    || v.variability != Variability::Continuous
                 {
                     return Err(format!("{n}: a block port is a continuous input or output"));
                 }
-                if (v.causality == "input") != v.start.is_some() {
+                if (v.causality == Causality::Input) != v.start.is_some() {
                     return Err(format!("{n}: start value required exactly for inputs"));
                 }
                 if let Some(r) = &v.replaces {
                     let ok = md.variables.iter().any(|w| {
                         &w.name == r
-                            && w.causality == "input"
+                            && w.causality == Causality::Input
                             && w.var_type == VarType::Real
                             && w.unit == v.unit
                     });
-                    if !ok || v.causality != "input" {
+                    if !ok || v.causality != Causality::Input {
                         return Err(format!("{n}: replaces {r}, which must be a Real input of the same unit (and {n} an input)"));
                     }
                 }
             }
             (_, None) => {
-                if v.causality != "parameter" || v.start.is_none() || v.replaces.is_some() {
+                if v.causality != Causality::Parameter || v.start.is_none() || v.replaces.is_some()
+                {
                     return Err(format!(
                         "{n}: an FMI-3-only scalar must be a Float64 parameter with a start value"
                     ));
@@ -354,8 +367,8 @@ pub fn parse(xml: &str) -> Result<ModelDescription, String> {
                 )),
                 _ => VarType::Real,
             },
-            causality: sv.attr("causality").unwrap_or("local").to_string(),
-            variability: sv.attr("variability").unwrap_or("continuous").to_string(),
+            causality: causality_of(&name, sv.attr("causality"))?,
+            variability: variability_of(&name, sv.attr("variability"))?,
             start: attr("start"),
             unit: attr("unit"),
             declared_type: attr("declaredType"),
@@ -427,7 +440,7 @@ fn check(md: &ModelDescription) -> Result<(), String> {
                 return Err(format!("{}: unit {u} not in UnitDefinitions", v.name));
             }
         }
-        if v.variability == "tunable" && v.var_type != VarType::Real {
+        if v.variability == Variability::Tunable && v.var_type != VarType::Real {
             // the layer applies tunable parameters between steps on fmi2SetReal
             return Err(format!("{}: only Real parameters can be tunable", v.name));
         }
@@ -446,7 +459,7 @@ fn check(md: &ModelDescription) -> Result<(), String> {
             }
             _ => {}
         }
-        let needs_start = matches!(v.causality.as_str(), "parameter" | "input");
+        let needs_start = matches!(v.causality, Causality::Parameter | Causality::Input);
         if needs_start != v.start.is_some() {
             return Err(format!(
                 "{}: start value required exactly for parameters and inputs",
@@ -465,7 +478,7 @@ fn check(md: &ModelDescription) -> Result<(), String> {
             .map(|(i, _)| i + 1)
             .collect()
     };
-    let outputs = indices(&|v| v.causality == "output");
+    let outputs = indices(&|v| v.causality == Causality::Output);
     if md.outputs != outputs {
         return Err(format!(
             "ModelStructure/Outputs must list {outputs:?}, lists {:?}",
@@ -475,7 +488,9 @@ fn check(md: &ModelDescription) -> Result<(), String> {
     check_states(md)?;
     let states: Vec<usize> = md.variables.iter().filter_map(|v| v.derivative).collect();
     let initial: Vec<usize> = indices(&|v| {
-        v.causality == "output" || v.causality == "calculatedParameter" || v.derivative.is_some()
+        v.causality == Causality::Output
+            || v.causality == Causality::CalculatedParameter
+            || v.derivative.is_some()
     })
     .into_iter()
     .chain(states)
@@ -513,8 +528,8 @@ fn check_states(md: &ModelDescription) -> Result<(), String> {
     }
     let continuous_real = |v: &Variable| {
         v.var_type == VarType::Real
-            && v.variability == "continuous"
-            && matches!(v.causality.as_str(), "output" | "local")
+            && v.variability == Variability::Continuous
+            && matches!(v.causality, Causality::Output | Causality::Local)
     };
     let mut states = HashSet::new();
     for d in md.derivatives.iter().map(|&i| &md.variables[i - 1]) {
@@ -523,7 +538,7 @@ fn check_states(md: &ModelDescription) -> Result<(), String> {
             .variables
             .get(i.wrapping_sub(1))
             .ok_or_else(|| format!("{}: derivative {i} is not a variable index", d.name))?;
-        if !continuous_real(d) || d.causality != "local" || !continuous_real(state) {
+        if !continuous_real(d) || d.causality != Causality::Local || !continuous_real(state) {
             return Err(format!(
                 "{}: a state derivative is a continuous Real local of a continuous Real output or local state, {} is not",
                 d.name, state.name
@@ -547,7 +562,7 @@ fn check_selector(md: &ModelDescription, name: &str, sel: &Selector) -> Result<(
         .iter()
         .find(|v| v.name == sel.variable)
         .ok_or_else(|| format!("Selector {name}: no variable {}", sel.variable))?;
-    if v.var_type != VarType::Integer || v.causality != "parameter" {
+    if v.var_type != VarType::Integer || v.causality != Causality::Parameter {
         return Err(format!(
             "{}: a selector must be an Integer parameter",
             v.name
@@ -641,7 +656,7 @@ fn const_name(name: &str) -> String {
 /// String start value are leaked, to be `'static` as in the generated table: for the build
 /// script and for tests that read a model description at run time.
 pub fn layer_variable(v: &Variable) -> fmi_export::Variable {
-    use fmi_export::{Causality, Start, Variability};
+    use fmi_export::Start;
     let leak = |x: &str| -> &'static str { Box::leak(x.to_string().into_boxed_str()) };
     let start = v.start.as_deref().map(|x| match v.var_type {
         VarType::Real => Start::Real(x.parse().expect("Real start")),
@@ -649,22 +664,17 @@ pub fn layer_variable(v: &Variable) -> fmi_export::Variable {
         VarType::Boolean => Start::Boolean(x == "true" || x == "1"),
         VarType::String => Start::String(leak(x)),
     });
-    let causality = match v.causality.as_str() {
-        "parameter" => Causality::Parameter,
-        "calculatedParameter" => Causality::CalculatedParameter,
-        "input" => Causality::Input,
-        "output" => Causality::Output,
-        "local" => Causality::Local,
-        other => panic!("{}: causality {other} not supported", v.name),
+    let causality = match v.causality {
+        Causality::Independent | Causality::StructuralParameter => {
+            panic!(
+                "{}: causality {} is the layer's",
+                v.name,
+                v.causality.name()
+            )
+        }
+        c => c,
     };
-    let variability = match v.variability.as_str() {
-        "constant" => Variability::Constant,
-        "fixed" => Variability::Fixed,
-        "tunable" => Variability::Tunable,
-        "discrete" => Variability::Discrete,
-        "continuous" => Variability::Continuous,
-        other => panic!("{}: variability {other} not supported", v.name),
-    };
+    let variability = v.variability;
     fmi_export::Variable {
         name: leak(&v.name),
         vr: v.value_reference,
@@ -841,16 +851,7 @@ fn write_continuous_states(s: &mut String, md: &ModelDescription) {
 /// `BLOCKS`: the FMI-3-only section as the layer's [`fmi_export::Blocks`].
 fn write_blocks(s: &mut String, md: &ModelDescription) {
     let var = |v: &Fmi3Variable| {
-        let causality = match v.causality.as_str() {
-            "input" => "Input",
-            "output" => "Output",
-            _ => "Parameter",
-        };
-        let variability = if v.variability == "fixed" {
-            "Fixed"
-        } else {
-            "Continuous"
-        };
+        let (causality, variability) = (v.causality, v.variability);
         let start = match &v.start {
             Some(x) => format!(
                 "Some(fmi_export::Start::Real({:?}))",
@@ -859,7 +860,7 @@ fn write_blocks(s: &mut String, md: &ModelDescription) {
             None => "None".into(),
         };
         format!(
-            "fmi_export::Variable {{ name: {:?}, vr: {}, ty: fmi_export::VarType::Real, causality: fmi_export::Causality::{causality}, variability: fmi_export::Variability::{variability}, start: {start}, min: None, max: None }}",
+            "fmi_export::Variable {{ name: {:?}, vr: {}, ty: fmi_export::VarType::Real, causality: fmi_export::Causality::{causality:?}, variability: fmi_export::Variability::{variability:?}, start: {start}, min: None, max: None }}",
             v.name, v.value_reference
         )
     };

@@ -30,11 +30,11 @@ pub struct TerminalsAndIcons {
 fn fmi3_causalities(md: &ModelDescription) -> Vec<(&str, &str)> {
     md.variables
         .iter()
-        .map(|v| (v.name.as_str(), v.causality.as_str()))
+        .map(|v| (v.name.as_str(), v.causality.name()))
         .chain(
             md.fmi3_variables
                 .iter()
-                .map(|v| (v.name.as_str(), v.causality.as_str())),
+                .map(|v| (v.name.as_str(), v.causality.name())),
         )
         .chain(std::iter::once(("time", "independent")))
         .collect()

@@ -21,6 +21,7 @@
 //! `fmi-build` from the one FMI 2.0 XML source, which also yields the FMI 3.0 description).
 
 pub mod abi;
+pub mod blocks;
 pub mod c_types;
 pub mod core;
 pub mod fmi2;
@@ -28,6 +29,7 @@ pub mod fmi2_me;
 pub mod fmi3;
 pub mod fmi3_me;
 
+pub use crate::blocks::BlockPorts;
 pub use crate::core::machine::{type_name, VERSIONS};
 pub use crate::core::state;
 pub use crate::core::{EventInfo, FmiVersion, Instance, Interface, Logger, Phase, Status};
@@ -52,23 +54,85 @@ impl VarType {
     ];
 }
 
-#[derive(Clone, Copy, Debug, PartialEq, Eq, Hash)]
+/// The default is the description's when it names none (`local`).
+#[derive(Clone, Copy, Debug, Default, PartialEq, Eq, Hash)]
 pub enum Causality {
     Parameter,
     CalculatedParameter,
     Input,
     Output,
+    #[default]
     Local,
     /// FMI 3.0's `time`, owned by the layer (never in a model's table).
     Independent,
+    /// FMI 3.0's `samples_per_step` ([`StructuralParameter`], never in a model's table).
+    StructuralParameter,
 }
 
-#[derive(Clone, Copy, Debug, PartialEq, Eq, Hash)]
+impl Causality {
+    pub const ALL: [Causality; 7] = [
+        Causality::Parameter,
+        Causality::CalculatedParameter,
+        Causality::Input,
+        Causality::Output,
+        Causality::Local,
+        Causality::Independent,
+        Causality::StructuralParameter,
+    ];
+
+    /// Its name in a model description.
+    pub fn name(self) -> &'static str {
+        match self {
+            Causality::Parameter => "parameter",
+            Causality::CalculatedParameter => "calculatedParameter",
+            Causality::Input => "input",
+            Causality::Output => "output",
+            Causality::Local => "local",
+            Causality::Independent => "independent",
+            Causality::StructuralParameter => "structuralParameter",
+        }
+    }
+
+    /// The causality a model description names `name`.
+    pub fn from_name(name: &str) -> Option<Causality> {
+        Causality::ALL.into_iter().find(|c| c.name() == name)
+    }
+}
+
+impl Variability {
+    pub const ALL: [Variability; 5] = [
+        Variability::Constant,
+        Variability::Fixed,
+        Variability::Tunable,
+        Variability::Discrete,
+        Variability::Continuous,
+    ];
+
+    /// Its name in a model description.
+    pub fn name(self) -> &'static str {
+        match self {
+            Variability::Constant => "constant",
+            Variability::Fixed => "fixed",
+            Variability::Tunable => "tunable",
+            Variability::Discrete => "discrete",
+            Variability::Continuous => "continuous",
+        }
+    }
+
+    /// The variability a model description names `name`.
+    pub fn from_name(name: &str) -> Option<Variability> {
+        Variability::ALL.into_iter().find(|v| v.name() == name)
+    }
+}
+
+/// The default is the description's when it names none (`continuous`).
+#[derive(Clone, Copy, Debug, Default, PartialEq, Eq, Hash)]
 pub enum Variability {
     Constant,
     Fixed,
     Tunable,
     Discrete,
+    #[default]
     Continuous,
 }
 
@@ -212,15 +276,15 @@ pub trait CoSimModel: Sized + 'static {
         Ok(())
     }
 
-    /// The block ports get `n` ≥ 1 elements (`samples_per_step` was set; not during steps).
-    /// The layer then fills the input blocks with their scalars' values.
-    fn resize_blocks(&mut self, _n: usize) {}
-    /// The elements of the block port `vr` (the layer checks `vr` and sizes).
-    fn block(&self, _vr: u32) -> &[f64] {
-        &[]
+    /// The storage of the block ports, `BlockPorts::new(Self::BLOCKS.ports)` held by the
+    /// model (`None` for a model without block ports). The layer resizes it when
+    /// `samples_per_step` is set, fills its input blocks, and reads and writes it in value
+    /// calls and FMU states; the model reads the inputs and writes the outputs in its step.
+    fn blocks(&self) -> Option<&BlockPorts> {
+        None
     }
-    fn block_mut(&mut self, _vr: u32) -> &mut [f64] {
-        &mut []
+    fn blocks_mut(&mut self) -> Option<&mut BlockPorts> {
+        None
     }
     fn get_real(&self, _vr: u32) -> f64 {
         0.0

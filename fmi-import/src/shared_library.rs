@@ -58,11 +58,8 @@ impl Drop for SharedLibrary {
 /// The file name of a cdylib crate's library on the platform this importer is built for:
 /// `lib<crate>.so` on Linux, `<crate>.dll` on Windows (as rustc names them).
 pub fn library_file_name(crate_name: &str) -> String {
-    if cfg!(windows) {
-        format!("{crate_name}.dll")
-    } else {
-        format!("lib{crate_name}.so")
-    }
+    use std::env::consts::{DLL_PREFIX, DLL_SUFFIX};
+    format!("{DLL_PREFIX}{crate_name}{DLL_SUFFIX}")
 }
 
 /// The folder of the FMU libraries: `FMU_LIBRARY_DIR` when set (the cross-platform test runs

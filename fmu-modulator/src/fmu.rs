@@ -1,14 +1,16 @@
 //! The DeltaSigmaModulator as an FMI co-simulation model: the NTF is designed in
-//! `calculate` (at initialization) by the method `ntf_design` selects ([`crate::design`],
-//! which owns every design parameter), the modulator runs the ticks of each communication
-//! step.
+//! `calculate` (at initialization) by the method `ntf_design` selects ([`crate::design`]
+//! binds every design parameter, `deltasigma::design` designs), the modulator runs the ticks
+//! of each communication step ([`TickClock`] finds them), its [`Leg`] keeps the statistics.
 
-use crate::design::{check_slip, impulse_l1_norm, Design, DesignInputs, Ntf};
-use crate::modulator::{quantize, Modulator};
-use crate::noise;
+use crate::design::{read_inputs, write_inputs, Design};
+use deltasigma::clock::{TickClock, TICK_TOLERANCE};
+use deltasigma::design::{check_slip, DesignInputs};
+use deltasigma::leg::{Leg, OverloadWatch, RecentChanges};
+use deltasigma::modulator::{quantize, Modulator};
+use deltasigma::{impulse_l1_norm, noise, Ntf};
 use drive_math::{admittance, bilinear};
-use fmi_export::{num, CoSimModel, Context, StateReader, StateWriter};
-use std::collections::VecDeque;
+use fmi_export::{num, BlockPorts, CoSimModel, Context, StateReader, StateWriter};
 
 use crate::md::{self, vr};
 
@@ -17,11 +19,6 @@ const MAX_LEVELS: i32 = 1 << 20;
 /// Largest clock: far beyond any drive's modulator, small enough that the prediction's
 /// bilinear transform stays finite (fs = 1e300 gave NaN) and that a step's tick count fits.
 const MAX_FS: f64 = 1e10;
-/// A tick at t_start + k/fs belongs to a step [t, t+h) when it is before t + h by more than
-/// this fraction of a clock period: masters accumulate `t += h`, and after 10⁶ steps of
-/// 10 µs the sum is off by ~1e-5 of a period (seen in the C-ABI test), growing with t.
-const TICK_TOLERANCE: f64 = 1e-3;
-
 pub struct DeltaSigmaModulator {
     // parameters (fs, the motor and eval_frequency live in `design`: designs depend on them)
     v_full_scale: f64,
@@ -39,92 +36,46 @@ pub struct DeltaSigmaModulator {
     // input and outputs
     v_ref: f64,
     v_out_avg: f64,
-    y_peak: f64,
-    overload: bool,
     // internal
     /// The NTF in force and the inputs it was designed from.
     ntf: Option<(DesignInputs, Ntf)>,
     modulator: Option<Modulator>,
     /// quantizer_levels, dither and seed the modulator was built with.
     modulator_params: (u32, f64, i32),
-    y_bound: f64,
+    /// The loop filter's bound, peak and overload (`y_peak`, `stability_margin`, `overload`).
+    watch: OverloadWatch,
+    /// The first clock tick not yet run.
     next_tick: u64,
-    /// Normalized level in force (the last tick's; 0 before the first tick); `v_out` is it in
-    /// volts.
-    level: f64,
-    /// Level changes between consecutive ticks since the start (the Integer output saturates).
-    switch_count: u64,
+    /// The normalized level in force (the last tick's; before the first tick the quantizer's
+    /// for the initial input; `v_out` is it in volts), the level changes since the start (the
+    /// Integer output saturates) and those within `recent_window()` ticks
+    /// (`switching_rate_recent`).
+    leg: Leg,
     /// Simulated time since the start, to the end of the last step.
     elapsed: f64,
-    /// FMI 3.0 block ports (N = samples_per_step elements): the reference at each tick of a
-    /// step and the level of each tick (with N = 1: v_ref and the step average v_out_avg).
-    v_ref_block: Vec<f64>,
-    v_out_block: Vec<f64>,
+    /// FMI 3.0 block ports (N = samples_per_step elements): `v_ref_block`, the reference at
+    /// each tick of a step, and `v_out_block`, the level of each tick (with N = 1: v_ref and
+    /// the step average v_out_avg).
+    blocks: BlockPorts,
     /// The design parameters when the NTF in force was designed: a tunable one set since,
     /// that the design does not use, is reported as having no effect.
     applied: Design,
-    /// The ticks (indices) at which the level changed, within the last `recent_window()`
-    /// ticks: `switching_rate_recent`.
-    recent: VecDeque<u64>,
-}
-
-/// Index of the first tick at or after the end of a step, `x` = (t + h − t_start)·fs: x
-/// rounded to the nearest integer if within `TICK_TOLERANCE` of it, else ⌈x⌉; 0 for x ≤ 0.
-///
-/// Same values as `x.round()` / `x.ceil()`, without their libm calls (baseline x86-64 has no
-/// SSE4.1 `roundsd`): this runs on every fmi2DoStep, and with one tick per step those calls
-/// were ~10 % of the call (callgrind). For 0 < x < 9·10¹⁵ (2800 years at 100 kHz)
-/// `x as i64` truncates, which is floor for x > 0; where `x + 0.5` rounds up across
-/// an integer (x within an ulp below k + ½) both candidates are ½ away from x, so the
-/// tolerance test fails for either and ⌈x⌉ is returned, as with `round()`.
-#[inline]
-#[allow(clippy::neg_cmp_op_on_partial_ord)] // x = NaN gives tick 0
-fn tick_end(x: f64) -> u64 {
-    if !(x > 0.0) {
-        return 0;
-    }
-    if x >= 9.0e15 {
-        // beyond 2⁵³ every f64 is an integer (and i64 would overflow at 2⁶³)
-        return x as u64;
-    }
-    // i64, not u64: one instruction each way on x86-64
-    let nearest = (x + 0.5) as i64;
-    if (x - nearest as f64).abs() < TICK_TOLERANCE {
-        return nearest as u64;
-    }
-    let floor = x as i64;
-    (if (floor as f64) < x { floor + 1 } else { floor }) as u64
 }
 
 /// Bound on the work of one fmi2DoStep, so that an absurd step size fails instead of hanging.
 const MAX_TICKS_PER_STEP: u64 = 1 << 30;
 
-/// Time average of the level over one step that holds `ticks` ≥ 1 ticks, in clock periods:
-/// `level_before` holds for `lead` (from the step start to its first tick), each tick's level
-/// for one period up to the next tick, except the last tick's, which holds to the step end,
-/// `tail` (≤ 0) short of a full period. `sum` is the sum of the tick levels, `last` the last
-/// one. Offsets within `TICK_TOLERANCE` of a tick count as on it, as the tick
-/// identification does, so whole-tick steps give the plain mean of their ticks.
-fn step_average(level_before: f64, sum: f64, last: f64, ticks: u64, lead: f64, tail: f64) -> f64 {
-    let snap = |d: f64| if d.abs() < TICK_TOLERANCE { 0.0 } else { d };
-    let (lead, tail) = (snap(lead).max(0.0), snap(tail).min(0.0));
-    if lead == 0.0 && tail == 0.0 {
-        return sum / ticks as f64;
-    }
-    (level_before * lead + sum + last * tail) / (lead + ticks as f64 + tail)
-}
-
 impl DeltaSigmaModulator {
     /// The level in force at the end of the last step, in volts.
     fn v_out(&self) -> f64 {
-        self.level * self.v_full_scale / (self.levels - 1) as f64
+        self.leg.level * self.v_full_scale / (self.levels - 1) as f64
     }
 
-    fn switching_rate(&self) -> f64 {
-        if self.elapsed > 0.0 {
-            self.switch_count as f64 / self.elapsed
-        } else {
-            0.0
+    /// The clock at `fs`, at its next tick.
+    fn clock(&self) -> TickClock {
+        TickClock {
+            fs: self.design.ctx.fs,
+            next_tick: self.next_tick,
         }
     }
 
@@ -132,30 +83,15 @@ impl DeltaSigmaModulator {
     /// round(fs/eval_frequency) (at least 1); all ticks if eval_frequency is 0.
     fn recent_window(&self) -> u64 {
         let d = &self.design.ctx;
-        let w = (d.fs / d.eval_frequency).round();
-        if w.is_finite() && w < u64::MAX as f64 {
-            (w as u64).max(1)
-        } else {
-            u64::MAX
-        }
+        RecentChanges::window(d.fs, d.eval_frequency)
     }
 
     /// Level changes per second over the last `recent_window()` ticks (all ticks while fewer
     /// have run).
     fn switching_rate_recent(&self) -> f64 {
-        let span = self.recent_window().min(self.next_tick);
-        if span == 0 {
-            return 0.0;
-        }
-        self.recent.len() as f64 * self.design.ctx.fs / span as f64
-    }
-
-    /// Forgets the level changes that left the window of `window` ticks.
-    fn trim_recent(&mut self, window: u64) {
-        let oldest = self.next_tick.saturating_sub(window);
-        while self.recent.front().is_some_and(|&k| k < oldest) {
-            self.recent.pop_front();
-        }
+        self.leg
+            .recent
+            .rate(self.design.ctx.fs, self.recent_window(), self.next_tick)
     }
 
     fn quantizer_step(&self) -> f64 {
@@ -210,7 +146,7 @@ impl DeltaSigmaModulator {
         self.ntf_json = ntf.to_json();
         // If every quantization error stayed within ±1 (no overload), |y| ≤ |u| + ‖h‖₁ − 1
         // with |u| ≤ L − 1; beyond (L − 1) + ‖h‖₁ the loop has left its stable regime.
-        self.y_bound = (self.levels - 1) as f64 + impulse_l1_norm(&ntf.b, &ntf.a);
+        self.watch.bound = (self.levels - 1) as f64 + impulse_l1_norm(&ntf.b, &ntf.a);
     }
 }
 
@@ -232,40 +168,24 @@ impl CoSimModel for DeltaSigmaModulator {
             predicted_snr_db: 0.0,
             v_ref: 0.0,
             v_out_avg: 0.0,
-            y_peak: 0.0,
-            overload: false,
             ntf: None,
             modulator: None,
             modulator_params: (2, 0.0, 0),
-            y_bound: 0.0,
+            watch: OverloadWatch::default(),
             next_tick: 0,
-            level: 0.0,
-            switch_count: 0,
+            leg: Leg::new(0.0),
             elapsed: 0.0,
-            v_ref_block: vec![0.0],
-            v_out_block: vec![0.0],
+            blocks: BlockPorts::new(md::BLOCKS.ports),
             applied: Design::default(),
-            recent: VecDeque::new(),
         }
     }
 
-    fn resize_blocks(&mut self, n: usize) {
-        self.v_ref_block = vec![0.0; n];
-        self.v_out_block = vec![0.0; n];
+    fn blocks(&self) -> Option<&BlockPorts> {
+        Some(&self.blocks)
     }
 
-    fn block(&self, r: u32) -> &[f64] {
-        match r {
-            vr::V_REF_BLOCK => &self.v_ref_block,
-            _ => &self.v_out_block,
-        }
-    }
-
-    fn block_mut(&mut self, r: u32) -> &mut [f64] {
-        match r {
-            vr::V_REF_BLOCK => &mut self.v_ref_block,
-            _ => &mut self.v_out_block,
-        }
+    fn blocks_mut(&mut self) -> Option<&mut BlockPorts> {
+        Some(&mut self.blocks)
     }
 
     // The modulator's own variables first (v_ref and the outputs pass every step), then the
@@ -284,9 +204,9 @@ impl CoSimModel for DeltaSigmaModulator {
             vr::V_REF => self.v_ref,
             vr::V_OUT => self.v_out(),
             vr::V_OUT_AVG => self.v_out_avg,
-            vr::Y_PEAK => self.y_peak,
-            vr::STABILITY_MARGIN => (self.y_bound - self.y_peak) / self.y_bound,
-            vr::SWITCHING_RATE => self.switching_rate(),
+            vr::Y_PEAK => self.watch.peak,
+            vr::STABILITY_MARGIN => self.watch.margin(),
+            vr::SWITCHING_RATE => self.leg.switching_rate(self.elapsed),
             vr::SWITCHING_RATE_RECENT => self.switching_rate_recent(),
             _ => self.design.get_real(r).unwrap_or(f64::NAN),
         }
@@ -303,7 +223,7 @@ impl CoSimModel for DeltaSigmaModulator {
             vr::PREDICTED_SNR_DB => self.predicted_snr_db = x,
             vr::V_REF => self.v_ref = x,
             vr::V_OUT_AVG => self.v_out_avg = x,
-            vr::Y_PEAK => self.y_peak = x,
+            vr::Y_PEAK => self.watch.peak = x,
             // v_out, predicted_snr_paper_db, stability_margin and the switching rates are derived
             _ => {
                 self.design.set_real(r, x);
@@ -315,7 +235,7 @@ impl CoSimModel for DeltaSigmaModulator {
         match r {
             vr::QUANTIZER_LEVELS => self.levels,
             vr::SEED => self.seed,
-            vr::SWITCH_COUNT => i32::try_from(self.switch_count).unwrap_or(i32::MAX),
+            vr::SWITCH_COUNT => i32::try_from(self.leg.switch_count).unwrap_or(i32::MAX),
             _ => self.design.get_integer(r).unwrap_or(0),
         }
     }
@@ -333,14 +253,14 @@ impl CoSimModel for DeltaSigmaModulator {
 
     fn get_boolean(&self, r: u32) -> bool {
         match r {
-            vr::OVERLOAD => self.overload,
+            vr::OVERLOAD => self.watch.overloaded,
             _ => self.design.get_boolean(r).unwrap_or(false),
         }
     }
 
     fn set_boolean(&mut self, r: u32, x: bool) {
         match r {
-            vr::OVERLOAD => self.overload = x,
+            vr::OVERLOAD => self.watch.overloaded = x,
             _ => {
                 self.design.set_boolean(r, x);
             }
@@ -408,16 +328,17 @@ impl CoSimModel for DeltaSigmaModulator {
         self.modulator_params = (levels, self.dither, self.seed);
         self.describe(&ntf, peak, prediction);
         self.v_out_avg = 0.0;
-        self.y_peak = 0.0;
-        self.overload = false;
+        self.watch.peak = 0.0;
+        self.watch.overloaded = false;
         self.next_tick = 0;
         // Before the first tick v_out is a level: the quantizer's for the initial input.
-        self.level = quantize(self.v_ref / self.v_full_scale * (levels - 1) as f64, levels);
-        self.switch_count = 0;
+        self.leg = Leg::new(quantize(
+            self.v_ref / self.v_full_scale * (levels - 1) as f64,
+            levels,
+        ));
         self.elapsed = 0.0;
-        self.v_out_block.fill(0.0);
+        self.blocks.get_mut(vr::V_OUT_BLOCK).fill(0.0);
         self.applied = self.design.clone();
-        self.recent.clear();
         ctx.info(&format!(
             "NTF {}: peak gain {:.6}, noise gain {:.6e}, predicted SNR {:.3} dB",
             self.ntf_json, self.ntf_peak_gain, self.noise_gain, self.predicted_snr_db
@@ -440,7 +361,7 @@ impl CoSimModel for DeltaSigmaModulator {
                 ctx.warning(&format!(
                     "design_slip: set to {} between steps, but ntf_design = {} does not use it: no effect, the NTF in force stays",
                     num(self.design.get_real(vr::DESIGN_SLIP).unwrap_or(f64::NAN)),
-                    inputs.method.get().name()
+                    inputs.method.name()
                 ));
                 self.applied = self.design.clone();
             }
@@ -462,7 +383,7 @@ impl CoSimModel for DeltaSigmaModulator {
         }
         ctx.info(&format!(
             "NTF re-designed ({}) in {ms:.2} ms, in force from tick {}: peak gain {:.6}, predicted SNR {:.3} dB",
-            inputs.method.get().summary(),
+            inputs.method.summary(),
             self.next_tick,
             self.ntf_peak_gain,
             self.predicted_snr_db
@@ -477,8 +398,11 @@ impl CoSimModel for DeltaSigmaModulator {
     /// that is not exactly N ticks from a tick (h = N/fs).
     fn check_step(&self, ctx: &Context, t: f64, h: f64) -> Result<(), String> {
         let fs = self.design.ctx.fs;
-        let end = tick_end((t + h - ctx.start_time) * fs);
-        if end.saturating_sub(self.next_tick) > MAX_TICKS_PER_STEP {
+        let step = self
+            .clock()
+            .step(t - ctx.start_time, t + h - ctx.start_time);
+        let ticks = step.count();
+        if ticks > MAX_TICKS_PER_STEP {
             return Err(format!(
                 "communicationStepSize {} s spans about {} clock ticks at fs = {} Hz, more than the {MAX_TICKS_PER_STEP} one step may run (about 10 s of work); use shorter steps",
                 num(h),
@@ -486,13 +410,11 @@ impl CoSimModel for DeltaSigmaModulator {
                 num(fs)
             ));
         }
-        let n = self.v_ref_block.len() as u64;
+        let n = self.blocks.samples() as u64;
         if n == 1 {
             return Ok(());
         }
-        let x0 = (t - ctx.start_time) * fs;
-        let ticks = end.saturating_sub(self.next_tick);
-        if (x0 - self.next_tick as f64).abs() >= TICK_TOLERANCE || ticks != n {
+        if !step.starts_on_tick() || ticks != n {
             return Err(format!(
                 "samples_per_step = {n} needs a step of exactly {n} clock ticks from a tick (communicationStepSize = samples_per_step/fs = {} s, each end within {TICK_TOLERANCE} of a clock period = {} s of a tick), got communicationStepSize {} s from t = {} s ({ticks} ticks from tick {})",
                 num(n as f64 / fs),
@@ -511,36 +433,42 @@ impl CoSimModel for DeltaSigmaModulator {
         let Some(m) = self.modulator.as_mut() else {
             return Err("not initialized".into());
         };
-        // Step bounds in clock periods since t_start; ticks k in [x0, x1), identified with a
-        // tolerance.
+        // Ticks k in [x0, x1) (the step's ends in clock periods since t_start), identified
+        // with a tolerance.
         let fs = self.design.ctx.fs;
-        let x0 = (t - ctx.start_time) * fs;
-        let x1 = (t + h - ctx.start_time) * fs;
-        let end = tick_end(x1);
+        let step = TickClock {
+            fs,
+            next_tick: self.next_tick,
+        }
+        .step(t - ctx.start_time, t + h - ctx.start_time);
+        let end = step.end;
         let scale = (self.levels - 1) as f64;
         let u = self.v_ref / self.v_full_scale * scale;
         // With N > 1 (check_step: exactly N ticks) tick j of the step takes v_ref_block[j].
-        let block = self.v_ref_block.len() > 1;
+        let block = self.blocks.samples() > 1;
+        let [v_ref_block, v_out_block] =
+            self.blocks.disjoint_mut([vr::V_REF_BLOCK, vr::V_OUT_BLOCK]);
         let first = self.next_tick;
-        let level_before = self.level;
+        let level_before = self.leg.level;
         // The first tick ever has no predecessor: NaN compares unequal, and is discounted below.
         let mut prev = if first == 0 { f64::NAN } else { level_before };
         let (mut sum, mut switches) = (0.0, 0u64);
-        let mut y_peak = self.y_peak;
+        let mut y_peak = self.watch.peak;
+        let y_bound = self.watch.bound;
         // Only the changes of the last `window` ticks can count for switching_rate_recent.
         let recent_from = end.saturating_sub(window);
         while self.next_tick < end {
             let j = (self.next_tick - first) as usize;
             let (q, y) = if block {
-                m.tick(self.v_ref_block[j] / self.v_full_scale * scale)
+                m.tick(v_ref_block[j] / self.v_full_scale * scale)
             } else {
                 m.tick(u)
             };
             if block {
-                self.v_out_block[j] = q * self.v_full_scale / scale;
+                v_out_block[j] = q * self.v_full_scale / scale;
             }
             if q != prev && self.next_tick > 0 && self.next_tick >= recent_from {
-                self.recent.push_back(self.next_tick);
+                self.leg.recent.push(self.next_tick);
             }
             switches += (q != prev) as u64;
             prev = q;
@@ -550,67 +478,59 @@ impl CoSimModel for DeltaSigmaModulator {
             if ya > y_peak {
                 y_peak = ya;
             }
-            if ya > self.y_bound {
+            if ya > y_bound {
                 // Documented recovery: restart the loop filter from rest, as ΔΣ hardware does
                 // on overload, so the state never diverges.
                 m.reset();
-                if !self.overload {
-                    self.overload = true;
+                if !self.watch.overloaded {
+                    self.watch.overloaded = true;
                     ctx.warning(&format!(
                         "overload at t = {} s: |y| = {} exceeds the stability bound {:.3} (v_ref = {} V); the loop filter is reset on each overload",
                         num(ctx.start_time + (self.next_tick - 1) as f64 / fs),
                         num(ya),
-                        self.y_bound,
-                        num(if block { self.v_ref_block[j] } else { self.v_ref })
+                        y_bound,
+                        num(if block { v_ref_block[j] } else { self.v_ref })
                     ));
                 }
             }
         }
         let ticks = self.next_tick - first;
-        self.trim_recent(window);
-        self.y_peak = y_peak;
+        self.leg.recent.trim(self.next_tick, window);
+        self.watch.peak = y_peak;
         self.elapsed = t + h - ctx.start_time;
         if ticks == 0 {
             // No tick in the step: the level in force holds throughout.
-            self.v_out_avg = self.v_out();
-            self.v_out_block[0] = self.v_out_avg;
+            self.v_out_avg = self.leg.level * self.v_full_scale / scale;
+            v_out_block[0] = self.v_out_avg;
             return Ok(());
         }
         if first == 0 {
             switches -= 1;
         }
-        self.switch_count += switches;
-        self.level = prev;
-        self.v_out_avg = step_average(
-            level_before,
-            sum,
-            prev,
-            ticks,
-            first as f64 - x0,
-            x1 - end as f64,
-        ) * self.v_full_scale
-            / scale;
+        self.leg.switch_count += switches;
+        self.leg.level = prev;
+        self.v_out_avg = step.average(level_before, sum, prev, ticks) * self.v_full_scale / scale;
         if !block {
-            self.v_out_block[0] = self.v_out_avg;
+            v_out_block[0] = self.v_out_avg;
         }
         Ok(())
     }
 
     fn save_state(&self, w: &mut StateWriter) {
         w.u64(self.next_tick);
-        w.f64(self.y_bound);
-        w.f64(self.level);
-        w.u64(self.switch_count);
+        w.f64(self.watch.bound);
+        w.f64(self.leg.level);
+        w.u64(self.leg.switch_count);
         w.f64(self.elapsed);
-        w.u64(self.recent.len() as u64);
-        self.recent.iter().for_each(|&k| w.u64(k));
+        w.u64(self.leg.recent.len() as u64);
+        self.leg.recent.iter().for_each(|&k| w.u64(k));
         match (&self.ntf, &self.modulator) {
             (Some((inputs, ntf)), Some(m)) => {
                 // What `calculate` built, with the parameters it built it from: in
                 // initialization mode the parameters may have changed since (the next
                 // calculation then compares them with these).
                 w.bool(true);
-                inputs.write(w);
+                write_inputs(inputs, w);
                 let (levels, dither, seed) = self.modulator_params;
                 w.i32(levels as i32);
                 w.f64(dither);
@@ -627,20 +547,20 @@ impl CoSimModel for DeltaSigmaModulator {
 
     fn load_state(&mut self, r: &mut StateReader) -> Result<(), String> {
         self.next_tick = r.u64()?;
-        self.y_bound = r.f64()?;
-        self.level = r.f64()?;
-        self.switch_count = r.u64()?;
+        self.watch.bound = r.f64()?;
+        self.leg.level = r.f64()?;
+        self.leg.switch_count = r.u64()?;
         self.elapsed = r.f64()?;
         let n = r.u64()?;
-        let mut recent = VecDeque::new();
+        let mut recent = Vec::new();
         for _ in 0..n {
-            recent.push_back(r.u64()?);
+            recent.push(r.u64()?);
         }
-        self.recent = recent;
+        self.leg.recent = RecentChanges::from_ticks(recent);
         if r.bool()? {
             // The design is not redone: the saved coefficients are the design.
             let corrupt = |e: String| format!("FMU state corrupt: {e}");
-            let inputs = DesignInputs::read(r)?;
+            let inputs = read_inputs(r)?;
             let (levels, dither, seed) = (r.i32()?, r.f64()?, r.i32()?);
             let (b, a) = (r.f64s()?, r.f64s()?);
             Ntf::from_ba(&b, &a).map_err(corrupt)?; // validation: finite, b[0] = a[0], stable
@@ -660,75 +580,15 @@ impl CoSimModel for DeltaSigmaModulator {
 }
 
 /// [re, im, re, im, …]
-fn complex_parts(z: &[crate::tf::C64]) -> Vec<f64> {
+fn complex_parts(z: &[deltasigma::tf::C64]) -> Vec<f64> {
     z.iter().flat_map(|z| [z.re, z.im]).collect()
 }
 
-fn complex_values(v: &[f64]) -> Result<Vec<crate::tf::C64>, String> {
+fn complex_values(v: &[f64]) -> Result<Vec<deltasigma::tf::C64>, String> {
     if !v.len().is_multiple_of(2) || v.iter().any(|x| !x.is_finite()) {
         return Err("FMU state corrupt: NTF zeros or poles".into());
     }
     Ok(v.chunks(2)
-        .map(|p| crate::tf::C64::new(p[0], p[1]))
+        .map(|p| deltasigma::tf::C64::new(p[0], p[1]))
         .collect())
-}
-
-#[cfg(test)]
-mod tests {
-    use super::{tick_end, TICK_TOLERANCE};
-
-    /// The definition `tick_end` replaces.
-    fn reference(x: f64) -> u64 {
-        let nearest = x.round();
-        let end = if (x - nearest).abs() < TICK_TOLERANCE {
-            nearest
-        } else {
-            x.ceil()
-        };
-        end.max(0.0) as u64
-    }
-
-    #[test]
-    fn tick_end_matches_round_and_ceil() {
-        let mut xs = vec![
-            0.0,
-            -0.0,
-            -1e-12,
-            1e-12,
-            -0.4,
-            0.4,
-            0.5,
-            0.49999999999999994,
-            f64::NAN,
-            -1.0,
-            1e15 + 0.3,
-            8.99e15 + 0.5,
-            9.0e15,
-            9.0e15 + 2.0,
-            1e17,
-            1e300,
-            f64::INFINITY,
-            f64::NEG_INFINITY,
-        ];
-        for k in [0u64, 1, 2, 7, 99_999, 100_000, 1 << 20, 123_456_789_012] {
-            let kf = k as f64;
-            for d in [
-                0.0, 0.5, -0.5, 0.25, -0.25, 0.999, -0.999, 0.9991, 0.0009, -0.0009, 0.001, -0.001,
-                1e-9, -1e-9,
-            ] {
-                xs.push(kf + d);
-                xs.push(f64::from_bits((kf + d).to_bits().wrapping_add(1)));
-                xs.push(f64::from_bits((kf + d).to_bits().wrapping_sub(1)));
-            }
-        }
-        // accumulated communication points, as masters produce them
-        let (mut t, h) = (0.0f64, 1e-5);
-        for _ in 0..200_000 {
-            t += h;
-            xs.push(t * 100_000.0);
-        }
-        for x in xs {
-            assert_eq!(tick_end(x), reference(x), "x = {x:e}");
-        }
-    }
 }

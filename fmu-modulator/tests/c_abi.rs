@@ -1,10 +1,10 @@
 //! The DeltaSigmaModulator through its C ABI (release `.so`, dlopen): tick semantics,
 //! parameter errors, the designed NTF.
 
+use deltasigma::modulator::Modulator;
+use deltasigma::Ntf;
 use fmi_import::{Instance, Library, ERROR, OK};
-use fmu_modulator::design::Ntf;
 use fmu_modulator::md::{ntfdesign, vr, GUID};
-use fmu_modulator::modulator::Modulator;
 
 fn library() -> Library {
     Library::load(&fmi_import::release_library("fmu_modulator")).unwrap()

@@ -2,10 +2,10 @@
 //! the next tick, the error memory carries over, calculated parameters follow, a failed
 //! re-design leaves everything as it was, and FMU states across a re-design are exact.
 
+use deltasigma::modulator::Modulator;
+use deltasigma::Ntf;
 use fmi_import::{Instance, Library, ERROR, OK, WARNING};
-use fmu_modulator::design::Ntf;
 use fmu_modulator::md::{ntfdesign, vr, GUID};
-use fmu_modulator::modulator::Modulator;
 
 const H: f64 = 1e-5;
 

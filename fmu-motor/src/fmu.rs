@@ -5,7 +5,7 @@ use crate::physics::{
     self, clarke, from_state_vector, state_vector, validate_slip, validate_start, zero_sequence,
     LinearizedMotor, MotorParams, NonlinearMotor, StepOutput, STATES,
 };
-use fmi_export::{CoSimModel, Context, StateReader, StateWriter};
+use fmi_export::{BlockPorts, CoSimModel, Context, StateReader, StateWriter};
 
 use crate::md::{self, motormodel, vr};
 
@@ -44,12 +44,14 @@ pub struct InductionMotor {
     torque: f64,
     sim: Option<Sim>,
     /// FMI 3.0 block ports (N = samples_per_step elements): the phase voltages held over each
-    /// sub-interval of a step, the phase currents averaged over each, and the speed, torque
-    /// and slip at the end of each (`mech_block`: w_m, torque, slip_actual).
-    v_block: [Vec<f64>; 3],
-    i_block: [Vec<f64>; 3],
-    mech_block: [Vec<f64>; 3],
+    /// sub-interval of a step ([`V_BLOCKS`]), the phase currents averaged over each
+    /// ([`I_BLOCKS`]), and the speed, torque and slip at the end of each ([`MECH_BLOCKS`]).
+    blocks: BlockPorts,
 }
+
+const V_BLOCKS: [u32; 3] = [vr::V_A_BLOCK, vr::V_B_BLOCK, vr::V_C_BLOCK];
+const I_BLOCKS: [u32; 3] = [vr::I_A_BLOCK, vr::I_B_BLOCK, vr::I_C_BLOCK];
+const MECH_BLOCKS: [u32; 3] = [vr::W_M_BLOCK, vr::TORQUE_BLOCK, vr::SLIP_BLOCK];
 
 impl InductionMotor {
     /// The parameter checks of `calculate`: what the simulators' constructors require.
@@ -111,7 +113,12 @@ impl InductionMotor {
     /// (every element with `j` = None).
     fn put_mechanics(&mut self, j: Option<usize>, w_m: f64, torque: f64) {
         let slip = physics::slip(self.params.poles, w_m, self.f_supply);
-        for (b, x) in self.mech_block.iter_mut().zip([w_m, torque, slip]) {
+        for (b, x) in self
+            .blocks
+            .disjoint_mut(MECH_BLOCKS)
+            .into_iter()
+            .zip([w_m, torque, slip])
+        {
             match j {
                 Some(j) => b[j] = x,
                 None => b.fill(x),
@@ -188,9 +195,7 @@ impl CoSimModel for InductionMotor {
             w_m: 0.0,
             torque: 0.0,
             sim: None,
-            v_block: [vec![0.0], vec![0.0], vec![0.0]],
-            i_block: [vec![0.0], vec![0.0], vec![0.0]],
-            mech_block: [vec![0.0], vec![0.0], vec![0.0]],
+            blocks: BlockPorts::new(md::BLOCKS.ports),
         }
     }
 
@@ -234,38 +239,12 @@ impl CoSimModel for InductionMotor {
         dx.copy_from_slice(&self.state_derivatives());
     }
 
-    fn resize_blocks(&mut self, n: usize) {
-        self.v_block = std::array::from_fn(|_| vec![0.0; n]);
-        self.i_block = std::array::from_fn(|_| vec![0.0; n]);
-        self.mech_block = std::array::from_fn(|_| vec![0.0; n]);
+    fn blocks(&self) -> Option<&BlockPorts> {
+        Some(&self.blocks)
     }
 
-    fn block(&self, r: u32) -> &[f64] {
-        match r {
-            vr::V_A_BLOCK => &self.v_block[0],
-            vr::V_B_BLOCK => &self.v_block[1],
-            vr::V_C_BLOCK => &self.v_block[2],
-            vr::I_A_BLOCK => &self.i_block[0],
-            vr::I_B_BLOCK => &self.i_block[1],
-            vr::W_M_BLOCK => &self.mech_block[0],
-            vr::TORQUE_BLOCK => &self.mech_block[1],
-            vr::SLIP_BLOCK => &self.mech_block[2],
-            _ => &self.i_block[2],
-        }
-    }
-
-    fn block_mut(&mut self, r: u32) -> &mut [f64] {
-        match r {
-            vr::V_A_BLOCK => &mut self.v_block[0],
-            vr::V_B_BLOCK => &mut self.v_block[1],
-            vr::V_C_BLOCK => &mut self.v_block[2],
-            vr::I_A_BLOCK => &mut self.i_block[0],
-            vr::I_B_BLOCK => &mut self.i_block[1],
-            vr::W_M_BLOCK => &mut self.mech_block[0],
-            vr::TORQUE_BLOCK => &mut self.mech_block[1],
-            vr::SLIP_BLOCK => &mut self.mech_block[2],
-            _ => &mut self.i_block[2],
-        }
+    fn blocks_mut(&mut self) -> Option<&mut BlockPorts> {
+        Some(&mut self.blocks)
     }
 
     fn get_real(&self, r: u32) -> f64 {
@@ -286,7 +265,6 @@ impl CoSimModel for InductionMotor {
             vr::START_PHASE => self.start_phase,
             vr::I_S0 => self.zero_sequence_currents()[0],
             vr::I_R0 => self.zero_sequence_currents()[1],
-            vr::DER_I_SD..=vr::DER_I_R0 => self.state_derivatives()[(r - vr::DER_I_SD) as usize],
             vr::V_A => self.v_abc[0],
             vr::V_B => self.v_abc[1],
             vr::V_C => self.v_abc[2],
@@ -304,7 +282,11 @@ impl CoSimModel for InductionMotor {
             vr::W_M => self.w_m,
             vr::TORQUE => self.torque,
             vr::SLIP_ACTUAL => self.slip_actual(),
-            _ => f64::NAN,
+            // the derivatives, in the state vector's order
+            _ => match md::CONTINUOUS_STATES.iter().position(|s| s.derivative == r) {
+                Some(k) => self.state_derivatives()[k],
+                None => f64::NAN,
+            },
         }
     }
 
@@ -417,7 +399,12 @@ impl CoSimModel for InductionMotor {
         };
         self.sim = Some(sim);
         self.update_outputs(None);
-        for (b, i) in self.i_block.iter_mut().zip(self.i_abc) {
+        for (b, i) in self
+            .blocks
+            .disjoint_mut(I_BLOCKS)
+            .into_iter()
+            .zip(self.i_abc)
+        {
             b.fill(i);
         }
         self.put_mechanics(None, self.w_m, self.torque);
@@ -462,14 +449,19 @@ impl CoSimModel for InductionMotor {
 
     fn do_step(&mut self, _ctx: &Context, _t: f64, h: f64) -> Result<(), String> {
         // check_step ran just before (the layer calls it first).
-        let n = self.v_block[0].len();
+        let n = self.blocks.samples();
         let out = if n == 1 {
             let out = match &mut self.sim {
                 Some(Sim::Nonlinear(m)) => m.step(self.v_abc, self.load_torque, h),
                 Some(Sim::Linearized(m)) => m.step(self.v_abc, h),
                 None => return Err("not initialized".into()),
             };
-            for (b, i) in self.i_block.iter_mut().zip(out.i_abc_avg) {
+            for (b, i) in self
+                .blocks
+                .disjoint_mut(I_BLOCKS)
+                .into_iter()
+                .zip(out.i_abc_avg)
+            {
                 b[0] = i;
             }
             out
@@ -480,13 +472,14 @@ impl CoSimModel for InductionMotor {
             let mut sum = [0.0; 3];
             let mut last = [0.0; 3];
             for j in 0..n {
-                let v = [self.v_block[0][j], self.v_block[1][j], self.v_block[2][j]];
+                let v = V_BLOCKS.map(|p| self.blocks.get(p)[j]);
                 let o = match &mut self.sim {
                     Some(Sim::Nonlinear(m)) => m.step(v, self.load_torque, sub),
                     Some(Sim::Linearized(m)) => m.step(v, sub),
                     None => return Err("not initialized".into()),
                 };
-                for ((b, s), i) in self.i_block.iter_mut().zip(&mut sum).zip(o.i_abc_avg) {
+                let currents = self.blocks.disjoint_mut(I_BLOCKS);
+                for ((b, s), i) in currents.into_iter().zip(&mut sum).zip(o.i_abc_avg) {
                     b[j] = i;
                     *s += i;
                 }

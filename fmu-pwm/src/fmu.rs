@@ -8,7 +8,7 @@
 
 use crate::md::{self, sampling, vr};
 use crate::pwm::{Carrier, Leg, Sampling};
-use fmi_export::{CoSimModel, Context, StateReader, StateWriter};
+use fmi_export::{BlockPorts, CoSimModel, Context, StateReader, StateWriter};
 
 /// Bound on the carrier half-periods one fmi2DoStep may run (about a second of work), so that
 /// an absurd step size fails instead of hanging.
@@ -34,10 +34,10 @@ pub struct PwmModulator {
     slow_step_warned: bool,
     /// Simulated time since the start, to the end of the last step.
     elapsed: f64,
-    /// FMI 3.0 block ports (N = samples_per_step elements): the reference held over each
-    /// sub-interval and the exact average over each (with N = 1: v_ref and v_out_avg).
-    v_ref_block: Vec<f64>,
-    v_out_block: Vec<f64>,
+    /// FMI 3.0 block ports (N = samples_per_step elements): `v_ref_block`, the reference held
+    /// over each sub-interval, and `v_out_block`, the exact average over each (with N = 1:
+    /// v_ref and v_out_avg).
+    blocks: BlockPorts,
 }
 
 impl PwmModulator {
@@ -85,28 +85,16 @@ impl CoSimModel for PwmModulator {
             slow_step_warned: false,
             leg: Leg::new(0.0, 0.0),
             elapsed: 0.0,
-            v_ref_block: vec![0.0],
-            v_out_block: vec![0.0],
+            blocks: BlockPorts::new(md::BLOCKS.ports),
         }
     }
 
-    fn resize_blocks(&mut self, n: usize) {
-        self.v_ref_block = vec![0.0; n];
-        self.v_out_block = vec![0.0; n];
+    fn blocks(&self) -> Option<&BlockPorts> {
+        Some(&self.blocks)
     }
 
-    fn block(&self, r: u32) -> &[f64] {
-        match r {
-            vr::V_REF_BLOCK => &self.v_ref_block,
-            _ => &self.v_out_block,
-        }
-    }
-
-    fn block_mut(&mut self, r: u32) -> &mut [f64] {
-        match r {
-            vr::V_REF_BLOCK => &mut self.v_ref_block,
-            _ => &mut self.v_out_block,
-        }
+    fn blocks_mut(&mut self) -> Option<&mut BlockPorts> {
+        Some(&mut self.blocks)
     }
 
     /// Any step size works; only one that spans an absurd number of carrier periods, or a
@@ -202,7 +190,7 @@ impl CoSimModel for PwmModulator {
         // afresh from its own reference.
         self.leg = Leg::new(self.carrier.position(0.0), self.normalized(self.v_ref));
         self.v_out_avg = self.v_out();
-        self.v_out_block.fill(self.v_out_avg);
+        self.blocks.get_mut(vr::V_OUT_BLOCK).fill(self.v_out_avg);
         self.overmodulation = false;
         self.slow_step_warned = false;
         self.elapsed = 0.0;
@@ -227,13 +215,13 @@ impl CoSimModel for PwmModulator {
                 self.carrier.frequency
             ));
         }
-        let n = self.v_ref_block.len();
+        let n = self.blocks.samples();
         let block = n > 1;
         // Sub-interval j is [t + j·dt, t + j·dt + dt): what a master stepping h/N passes.
         let dt = if block { h / n as f64 } else { h };
         let sampling = self.sampling();
         let inputs: &[f64] = if block {
-            &self.v_ref_block
+            self.blocks.get(vr::V_REF_BLOCK)
         } else {
             std::slice::from_ref(&self.v_ref)
         };
@@ -245,7 +233,7 @@ impl CoSimModel for PwmModulator {
         for j in 0..n {
             let ta = t + j as f64 * dt;
             let v = if block {
-                self.v_ref_block[j]
+                self.blocks.get(vr::V_REF_BLOCK)[j]
             } else {
                 self.v_ref
             };
@@ -260,7 +248,7 @@ impl CoSimModel for PwmModulator {
             let ya = self.carrier.position(ta - ctx.start_time);
             let yb = self.carrier.position(ta + dt - ctx.start_time);
             let m = self.leg.run(sampling, ya, yb, self.normalized(v)) * self.v_full_scale;
-            self.v_out_block[j] = m;
+            self.blocks.get_mut(vr::V_OUT_BLOCK)[j] = m;
             sum += m;
         }
         self.v_out_avg = if block { sum / n as f64 } else { sum };

@@ -8,7 +8,7 @@
 //! `t += h` cannot make the source drift from the time the other FMUs are told.
 
 use crate::waveform::Waveform;
-use fmi_export::{CoSimModel, Context, StateReader, StateWriter};
+use fmi_export::{BlockPorts, CoSimModel, Context, StateReader, StateWriter};
 
 use crate::md::{self, vr};
 
@@ -17,9 +17,10 @@ pub struct ThreePhaseSource {
     /// [v_a, v_b, v_c] at the current communication point; `v_ref` is `v_abc[0]`.
     v_abc: [f64; 3],
     /// FMI 3.0: h/N of the first step, and the block ports (N = samples_per_step elements):
-    /// the voltages at the N sample times of the next step; `v_ref_block` is `blocks[0]`.
+    /// the voltages at the N sample times of the next step, `v_a_block` … `v_c_block`, and
+    /// `v_ref_block` equal to `v_a_block`.
     sample_period: f64,
-    blocks: [Vec<f64>; 3],
+    blocks: BlockPorts,
 }
 
 impl ThreePhaseSource {
@@ -39,10 +40,18 @@ impl ThreePhaseSource {
 
     /// The blocks: the voltages at τ0 + j·dt, j = 0 … N−1 (element 0 is the scalars' value).
     fn evaluate_blocks(&mut self, tau0: f64, dt: f64) -> Result<(), String> {
-        let n = self.blocks[0].len();
+        let n = self.blocks.samples();
+        let [a, b, c, r] = self.blocks.disjoint_mut([
+            vr::V_A_BLOCK,
+            vr::V_B_BLOCK,
+            vr::V_C_BLOCK,
+            vr::V_REF_BLOCK,
+        ]);
+        let mut phases = [a, b, c];
         for (k, x) in self.v_abc.iter().enumerate() {
-            self.blocks[k][0] = *x;
+            phases[k][0] = *x;
         }
+        r[0] = phases[0][0];
         for j in 1..n {
             let tau = tau0 + j as f64 * dt;
             let v = self.waveform.voltages(tau);
@@ -51,9 +60,10 @@ impl ThreePhaseSource {
                     "the voltages at t - t_start = {tau} s are not finite (frequency * time overflows)"
                 ));
             }
-            for (b, x) in self.blocks.iter_mut().zip(v) {
+            for (b, x) in phases.iter_mut().zip(v) {
                 b[j] = x;
             }
+            r[j] = phases[0][j];
         }
         Ok(())
     }
@@ -73,34 +83,22 @@ impl CoSimModel for ThreePhaseSource {
             },
             v_abc: [0.0; 3],
             sample_period: 0.0,
-            blocks: [vec![0.0], vec![0.0], vec![0.0]],
+            blocks: BlockPorts::new(md::BLOCKS.ports),
         }
     }
 
-    fn resize_blocks(&mut self, n: usize) {
-        self.blocks = std::array::from_fn(|_| vec![0.0; n]);
+    fn blocks(&self) -> Option<&BlockPorts> {
+        Some(&self.blocks)
     }
 
-    fn block(&self, r: u32) -> &[f64] {
-        match r {
-            vr::V_B_BLOCK => &self.blocks[1],
-            vr::V_C_BLOCK => &self.blocks[2],
-            _ => &self.blocks[0], // v_a_block, v_ref_block
-        }
-    }
-
-    fn block_mut(&mut self, r: u32) -> &mut [f64] {
-        match r {
-            vr::V_B_BLOCK => &mut self.blocks[1],
-            vr::V_C_BLOCK => &mut self.blocks[2],
-            _ => &mut self.blocks[0],
-        }
+    fn blocks_mut(&mut self) -> Option<&mut BlockPorts> {
+        Some(&mut self.blocks)
     }
 
     /// The blocks after initialization hold the first step's samples at t_start + j
     /// sample_period: with N > 1 the first step must be N sample periods.
     fn check_step(&self, ctx: &Context, t: f64, h: f64) -> Result<(), String> {
-        let n = self.blocks[0].len();
+        let n = self.blocks.samples();
         let first = (t - ctx.start_time).abs() <= 1e-9 * ctx.start_time.abs().max(1.0);
         if n > 1 && first && (h / n as f64 - self.sample_period).abs() > 1e-9 * self.sample_period {
             return Err(format!(
@@ -146,12 +144,12 @@ impl CoSimModel for ThreePhaseSource {
         self.waveform.validate()?;
         // Used only with block ports of more than one element (N = 1: no sample inside a step).
         #[allow(clippy::neg_cmp_op_on_partial_ord)] // refuses NaN too
-        if self.blocks[0].len() > 1
+        if self.blocks.samples() > 1
             && !(self.sample_period > 0.0 && self.sample_period < f64::INFINITY)
         {
             return Err(format!(
                 "sample_period: must be finite and > 0 with samples_per_step = {} > 1, got {}",
-                self.blocks[0].len(),
+                self.blocks.samples(),
                 self.sample_period
             ));
         }
@@ -183,7 +181,7 @@ impl CoSimModel for ThreePhaseSource {
     fn do_step(&mut self, ctx: &Context, t: f64, h: f64) -> Result<(), String> {
         let tau = (t + h) - ctx.start_time;
         self.evaluate(tau)?;
-        self.evaluate_blocks(tau, h / self.blocks[0].len() as f64)
+        self.evaluate_blocks(tau, h / self.blocks.samples() as f64)
     }
 
     /// Nothing to write: the outputs are a function of the parameters and of the last

@@ -154,8 +154,12 @@ fn read_csv(path: &Path) -> (Vec<String>, Vec<Vec<f64>>) {
 
 /// The FMI 2.0 co-simulation reference directory of `model` under `dist/cross-check`.
 fn cross_check_dir(model: &str) -> Option<PathBuf> {
-    let tool =
-        fmi_build::workspace_root().join("dist/cross-check/fmus/2.0/cs/linux64/deltasigma-drive");
+    // linux64's references: the ones every platform replays
+    let native = fmi_build::platform::Platform::X86_64Linux.dir(fmi_export::FmiVersion::Fmi2);
+    let tool = fmi_build::workspace_root()
+        .join("dist/cross-check/fmus/2.0/cs")
+        .join(native)
+        .join("deltasigma-drive");
     let version = std::fs::read_dir(&tool).ok()?.next()?.ok()?.path();
     Some(version.join(model))
 }

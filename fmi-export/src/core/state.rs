@@ -13,6 +13,10 @@ pub struct StateWriter {
 }
 
 impl StateWriter {
+    /// The bytes written (without the envelope).
+    pub fn into_bytes(self) -> Vec<u8> {
+        self.buf
+    }
     pub fn f64(&mut self, v: f64) {
         self.buf.extend_from_slice(&v.to_le_bytes());
     }
@@ -42,6 +46,10 @@ pub struct StateReader<'a> {
 }
 
 impl<'a> StateReader<'a> {
+    /// A reader of bytes a [`StateWriter`] wrote (without the envelope).
+    pub fn new(buf: &'a [u8]) -> StateReader<'a> {
+        StateReader { buf, pos: 0 }
+    }
     fn take(&mut self, n: usize) -> Result<&'a [u8], String> {
         if self.buf.len() - self.pos < n {
             return Err("FMU state truncated".into());

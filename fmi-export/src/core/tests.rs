@@ -7,7 +7,7 @@
 use super::machine::{allowed, OPS, VERSIONS};
 use super::*;
 use crate::{
-    BlockPort, Blocks, Causality, CoSimModel, Context, Start, StateReader, StateWriter,
+    BlockPort, BlockPorts, Blocks, Causality, CoSimModel, Context, Start, StateReader, StateWriter,
     StructuralParameter, VarType, Variability, Variable,
 };
 use std::cell::RefCell;
@@ -132,8 +132,7 @@ struct Model {
     on: bool,
     txt: String,
     calculations: u32,
-    u_block: Vec<f64>,
-    y_block: Vec<f64>,
+    blocks: BlockPorts,
 }
 
 impl CoSimModel for Model {
@@ -145,28 +144,19 @@ impl CoSimModel for Model {
     const BLOCKS: Blocks = BLOCKS;
 
     fn new() -> Self {
-        Model::default()
-    }
-    fn resize_blocks(&mut self, n: usize) {
-        self.u_block = vec![0.0; n];
-        self.y_block = vec![0.0; n];
-    }
-    fn block(&self, vr: u32) -> &[f64] {
-        if vr == U_BLOCK {
-            &self.u_block
-        } else {
-            &self.y_block
+        Model {
+            blocks: BlockPorts::new(BLOCKS.ports),
+            ..Model::default()
         }
     }
-    fn block_mut(&mut self, vr: u32) -> &mut [f64] {
-        if vr == U_BLOCK {
-            &mut self.u_block
-        } else {
-            &mut self.y_block
-        }
+    fn blocks(&self) -> Option<&BlockPorts> {
+        Some(&self.blocks)
+    }
+    fn blocks_mut(&mut self) -> Option<&mut BlockPorts> {
+        Some(&mut self.blocks)
     }
     fn check_step(&self, _ctx: &Context, _t: f64, h: f64) -> Result<(), String> {
-        if self.u_block.len() > 1 && h > 1.0 {
+        if self.blocks.samples() > 1 && h > 1.0 {
             return Err(format!("samples_per_step: a step of {h} s is too long"));
         }
         Ok(())
@@ -259,10 +249,11 @@ impl CoSimModel for Model {
             ctx.warning("u above 10");
         }
         // y after each sub-interval; with N = 1, u_block[0] is u.
-        let n = self.u_block.len();
+        let n = self.blocks.samples();
+        let [u, y] = self.blocks.disjoint_mut([U_BLOCK, Y_BLOCK]);
         for j in 0..n {
-            self.y += self.g * self.u_block[j] * (h / n as f64);
-            self.y_block[j] = self.y;
+            self.y += self.g * u[j] * (h / n as f64);
+            y[j] = self.y;
         }
         self.cnt += 1;
         Ok(())

@@ -1,0 +1,161 @@
+//! The design methods of an NTF, over typed inputs: [`DesignInputs`] is a method with its
+//! parameters ([`Method`]) and the parameters the methods share ([`DesignContext`]); a design
+//! is a pure function of them ([`DesignInputs::design`]), checked against the request
+//! ([`DesignInputs::check`]). Errors read `"<parameter>: <reason>"`, the parameter named as
+//! the FMU names it.
+//!
+//! A new method is a module here with its parameter type and a variant of [`Method`] (its
+//! arms in the `match`es of `impl Method`).
+
+mod custom;
+mod delsig;
+mod motor_fir;
+
+pub use custom::Custom;
+pub use delsig::Delsig;
+pub use motor_fir::MotorFir;
+
+use crate::ntf::Ntf;
+use drive_math::ElectricalParams;
+
+/// `Err("<name>: must be in (0, 1], got s")` unless 0 < s ≤ 1 (a motor slip).
+pub fn check_slip(name: &str, s: f64) -> Result<(), String> {
+    if s > 0.0 && s <= 1.0 {
+        Ok(())
+    } else {
+        Err(format!("{name}: must be in (0, 1], got {s}"))
+    }
+}
+
+/// The names of [`DesignContext::motor`]'s entries, in order.
+pub const MOTOR_NAMES: [&str; 5] = ["motor_Rs", "motor_Rr", "motor_Ls", "motor_Lr", "motor_Lm"];
+
+/// The design parameters that several methods, or the SNR prediction, read: the clock, the
+/// bound on the NTF gain, the motor and the signal frequency.
+#[derive(Clone, Debug, Default, PartialEq)]
+pub struct DesignContext {
+    /// Modulator clock (Hz).
+    pub fs: f64,
+    /// Largest NTF gain (Lee criterion).
+    pub h_inf: f64,
+    /// motor_Rs, motor_Rr, motor_Ls, motor_Lr, motor_Lm ([`MOTOR_NAMES`]).
+    pub motor: [f64; 5],
+    /// Signal frequency (Hz).
+    pub eval_frequency: f64,
+}
+
+impl DesignContext {
+    /// The motor's electrical parameters, validated (errors name the `motor_*` variable).
+    pub fn motor(&self) -> Result<ElectricalParams, String> {
+        let m = &self.motor;
+        let motor = ElectricalParams {
+            rs: m[0],
+            rr: m[1],
+            ls: m[2],
+            lr: m[3],
+            lm: m[4],
+        };
+        motor.validate(MOTOR_NAMES)?;
+        Ok(motor)
+    }
+}
+
+/// A design method with its parameters.
+#[derive(Clone, Debug, PartialEq)]
+pub enum Method {
+    Delsig(Delsig),
+    MotorFir(MotorFir),
+    Custom(Custom),
+}
+
+impl Method {
+    /// Its name, as the FMU's selector `ntf_design` names it.
+    pub fn name(&self) -> &'static str {
+        match self {
+            Method::Delsig(_) => "delsig",
+            Method::MotorFir(_) => "motor_fir",
+            Method::Custom(_) => "custom",
+        }
+    }
+
+    /// Its name and parameters in words, for a log.
+    pub fn summary(&self) -> String {
+        match self {
+            Method::Delsig(m) => m.summary(),
+            Method::MotorFir(m) => m.summary(),
+            Method::Custom(m) => m.summary(),
+        }
+    }
+
+    /// Checks its parameters (a custom NTF is checked by parsing it, in [`Method::design`]).
+    pub fn validate(&self, ctx: &DesignContext) -> Result<(), String> {
+        match self {
+            Method::Delsig(m) => m.validate(ctx),
+            Method::MotorFir(m) => m.validate(ctx),
+            Method::Custom(_) => Ok(()),
+        }
+    }
+
+    /// The design, after a successful [`Method::validate`].
+    pub fn design(&self, ctx: &DesignContext) -> Result<Ntf, String> {
+        match self {
+            Method::Delsig(m) => m.design(ctx),
+            Method::MotorFir(m) => m.design(ctx),
+            Method::Custom(m) => m.design(),
+        }
+    }
+}
+
+/// The inputs of one design: equal inputs give the same NTF (a design is a pure function of
+/// them), so a caller may redesign only when they change.
+#[derive(Clone, Debug, PartialEq)]
+pub struct DesignInputs {
+    pub ctx: DesignContext,
+    pub method: Method,
+}
+
+/// Relative tolerance of the check of a delivered NTF's peak gain against `h_inf`.
+pub const H_INF_TOLERANCE: f64 = 1e-5;
+
+impl DesignInputs {
+    /// The check of every delivered NTF (of peak gain `peak`) against the request: stable (every pole inside the
+    /// unit circle), and a peak gain within `h_inf`·(1 + [`H_INF_TOLERANCE`]) for the methods
+    /// that design to `h_inf`. `Err` names the parameter; `Ok(Some(warning))` where DELSIG's
+    /// own algorithm returns a design above `h_inf` (it pins |NTF(−1)| = h_inf and bounds the
+    /// gain nowhere else; parity with the toolbox keeps its design, the warning names h_inf
+    /// and the peak reached). A custom NTF is the request itself: only its stability is
+    /// checked (when parsed), its peak gain is reported in `ntf_peak_gain`.
+    #[allow(clippy::neg_cmp_op_on_partial_ord)] // NaN fails the checks
+    pub fn check(&self, ntf: &Ntf, peak: f64) -> Result<Option<String>, String> {
+        let r = ntf.poles.iter().map(|p| p.norm()).fold(0.0, f64::max);
+        let h = self.ctx.h_inf;
+        let (param, method) = match &self.method {
+            Method::Custom(_) => ("ntf_custom", "custom"),
+            Method::Delsig(_) => ("h_inf", "delsig"),
+            Method::MotorFir(_) => ("h_inf", "motor_fir"),
+        };
+        if !(r < 1.0) || !peak.is_finite() {
+            return Err(format!(
+                "{param}: the {method} design is unstable (largest pole magnitude {r}, peak gain {peak})"
+            ));
+        }
+        if matches!(self.method, Method::Custom(_)) || peak <= h * (1.0 + H_INF_TOLERANCE) {
+            return Ok(None);
+        }
+        match &self.method {
+            Method::Delsig(d) => Ok(Some(format!(
+                "h_inf: DELSIG's synthesizeNTF(order {}, osr {}, opt {}) returns an NTF of peak gain {peak:.6} above h_inf = {h} (it sets |NTF(-1)| = h_inf; at low osr, high order or opt 2 the gain peaks elsewhere); delivered as DELSIG designs it. For an NTF within h_inf raise osr, lower order or use opt 0 or 1",
+                d.order, d.osr, d.opt
+            ))),
+            _ => Err(format!(
+                "h_inf: the {method} design reached a peak gain {peak:.6} above h_inf = {h}; try a higher fir_order or a larger h_inf"
+            )),
+        }
+    }
+
+    /// Validates the parameters, then designs.
+    pub fn design(&self) -> Result<Ntf, String> {
+        self.method.validate(&self.ctx)?;
+        self.method.design(&self.ctx)
+    }
+}
