@@ -654,292 +654,97 @@ macro_rules! export_fmi2 {
             use super::*;
             use ::std::os::raw::c_char;
             use $crate::c_types::*;
-            use $crate::fmi2 as ffi;
+            use $crate::fmi2 as f2;
+            use $crate::fmi2_me as me;
             type M = $model;
-            $crate::export_fmi2_me!($model);
+            type Vr = *const Fmi2ValueReference;
 
-            #[no_mangle]
-            pub extern "C" fn fmi2GetTypesPlatform() -> *const c_char {
-                ffi::types_platform()
-            }
-            #[no_mangle]
-            pub extern "C" fn fmi2GetVersion() -> *const c_char {
-                ffi::version()
-            }
-            #[no_mangle]
-            pub unsafe extern "C" fn fmi2SetDebugLogging(
-                c: Fmi2Component,
-                on: Fmi2Boolean,
-                n: usize,
-                cats: *const Fmi2String,
-            ) -> Fmi2Status {
-                ffi::set_debug_logging::<M>(c, on, n, cats)
-            }
-            #[no_mangle]
-            pub unsafe extern "C" fn fmi2Instantiate(
-                name: Fmi2String,
-                fmu_type: Fmi2Type,
-                guid: Fmi2String,
-                resources: Fmi2String,
-                functions: *const Fmi2CallbackFunctions,
-                visible: Fmi2Boolean,
-                logging_on: Fmi2Boolean,
-            ) -> Fmi2Component {
-                $crate::abi::install_panic_hook();
-                ffi::instantiate::<M>(
-                    name, fmu_type, guid, resources, functions, visible, logging_on,
-                )
-            }
-            #[no_mangle]
-            pub unsafe extern "C" fn fmi2FreeInstance(c: Fmi2Component) {
-                ffi::free_instance::<M>(c)
-            }
-            #[no_mangle]
-            pub unsafe extern "C" fn fmi2SetupExperiment(
-                c: Fmi2Component,
-                tol_defined: Fmi2Boolean,
-                tol: Fmi2Real,
-                start: Fmi2Real,
-                stop_defined: Fmi2Boolean,
-                stop: Fmi2Real,
-            ) -> Fmi2Status {
-                ffi::setup_experiment::<M>(c, tol_defined, tol, start, stop_defined, stop)
-            }
-            #[no_mangle]
-            pub unsafe extern "C" fn fmi2EnterInitializationMode(c: Fmi2Component) -> Fmi2Status {
-                ffi::enter_initialization_mode::<M>(c)
-            }
-            #[no_mangle]
-            pub unsafe extern "C" fn fmi2ExitInitializationMode(c: Fmi2Component) -> Fmi2Status {
-                ffi::exit_initialization_mode::<M>(c)
-            }
-            #[no_mangle]
-            pub unsafe extern "C" fn fmi2Terminate(c: Fmi2Component) -> Fmi2Status {
-                ffi::terminate::<M>(c)
-            }
-            #[no_mangle]
-            pub unsafe extern "C" fn fmi2Reset(c: Fmi2Component) -> Fmi2Status {
-                ffi::reset::<M>(c)
-            }
-            #[no_mangle]
-            pub unsafe extern "C" fn fmi2GetReal(
-                c: Fmi2Component,
-                vr: *const Fmi2ValueReference,
-                n: usize,
-                v: *mut Fmi2Real,
-            ) -> Fmi2Status {
-                ffi::get_real::<M>(c, vr, n, v)
-            }
-            #[no_mangle]
-            pub unsafe extern "C" fn fmi2GetInteger(
-                c: Fmi2Component,
-                vr: *const Fmi2ValueReference,
-                n: usize,
-                v: *mut Fmi2Integer,
-            ) -> Fmi2Status {
-                ffi::get_integer::<M>(c, vr, n, v)
-            }
-            #[no_mangle]
-            pub unsafe extern "C" fn fmi2GetBoolean(
-                c: Fmi2Component,
-                vr: *const Fmi2ValueReference,
-                n: usize,
-                v: *mut Fmi2Boolean,
-            ) -> Fmi2Status {
-                ffi::get_boolean::<M>(c, vr, n, v)
-            }
-            #[no_mangle]
-            pub unsafe extern "C" fn fmi2GetString(
-                c: Fmi2Component,
-                vr: *const Fmi2ValueReference,
-                n: usize,
-                v: *mut Fmi2String,
-            ) -> Fmi2Status {
-                ffi::get_string::<M>(c, vr, n, v)
-            }
-            #[no_mangle]
-            pub unsafe extern "C" fn fmi2SetReal(
-                c: Fmi2Component,
-                vr: *const Fmi2ValueReference,
-                n: usize,
-                v: *const Fmi2Real,
-            ) -> Fmi2Status {
-                ffi::set_real::<M>(c, vr, n, v)
-            }
-            #[no_mangle]
-            pub unsafe extern "C" fn fmi2SetInteger(
-                c: Fmi2Component,
-                vr: *const Fmi2ValueReference,
-                n: usize,
-                v: *const Fmi2Integer,
-            ) -> Fmi2Status {
-                ffi::set_integer::<M>(c, vr, n, v)
-            }
-            #[no_mangle]
-            pub unsafe extern "C" fn fmi2SetBoolean(
-                c: Fmi2Component,
-                vr: *const Fmi2ValueReference,
-                n: usize,
-                v: *const Fmi2Boolean,
-            ) -> Fmi2Status {
-                ffi::set_boolean::<M>(c, vr, n, v)
-            }
-            #[no_mangle]
-            pub unsafe extern "C" fn fmi2SetString(
-                c: Fmi2Component,
-                vr: *const Fmi2ValueReference,
-                n: usize,
-                v: *const Fmi2String,
-            ) -> Fmi2Status {
-                ffi::set_string::<M>(c, vr, n, v)
-            }
-            #[no_mangle]
-            pub unsafe extern "C" fn fmi2GetFMUstate(
-                c: Fmi2Component,
-                s: *mut Fmi2FMUstate,
-            ) -> Fmi2Status {
-                ffi::get_fmu_state::<M>(c, s)
-            }
-            #[no_mangle]
-            pub unsafe extern "C" fn fmi2SetFMUstate(
-                c: Fmi2Component,
-                s: Fmi2FMUstate,
-            ) -> Fmi2Status {
-                ffi::set_fmu_state::<M>(c, s)
-            }
-            #[no_mangle]
-            pub unsafe extern "C" fn fmi2FreeFMUstate(
-                c: Fmi2Component,
-                s: *mut Fmi2FMUstate,
-            ) -> Fmi2Status {
-                ffi::free_fmu_state::<M>(c, s)
-            }
-            #[no_mangle]
-            pub unsafe extern "C" fn fmi2SerializedFMUstateSize(
-                c: Fmi2Component,
-                s: Fmi2FMUstate,
-                size: *mut usize,
-            ) -> Fmi2Status {
-                ffi::serialized_fmu_state_size::<M>(c, s, size)
-            }
-            #[no_mangle]
-            pub unsafe extern "C" fn fmi2SerializeFMUstate(
-                c: Fmi2Component,
-                s: Fmi2FMUstate,
-                bytes: *mut Fmi2Byte,
-                size: usize,
-            ) -> Fmi2Status {
-                ffi::serialize_fmu_state::<M>(c, s, bytes, size)
-            }
-            #[no_mangle]
-            pub unsafe extern "C" fn fmi2DeSerializeFMUstate(
-                c: Fmi2Component,
-                bytes: *const Fmi2Byte,
-                size: usize,
-                s: *mut Fmi2FMUstate,
-            ) -> Fmi2Status {
-                ffi::deserialize_fmu_state::<M>(c, bytes, size, s)
-            }
-            #[no_mangle]
-            pub unsafe extern "C" fn fmi2GetDirectionalDerivative(
-                c: Fmi2Component,
-                _unknown: *const Fmi2ValueReference,
-                _nu: usize,
-                _known: *const Fmi2ValueReference,
-                _nk: usize,
-                _dv_known: *const Fmi2Real,
-                _dv_unknown: *mut Fmi2Real,
-            ) -> Fmi2Status {
-                ffi::unsupported::<M>(
-                    c,
-                    "fmi2GetDirectionalDerivative",
-                    "providesDirectionalDerivative is false",
-                )
-            }
-            #[no_mangle]
-            pub unsafe extern "C" fn fmi2SetRealInputDerivatives(
-                c: Fmi2Component,
-                _vr: *const Fmi2ValueReference,
-                _n: usize,
-                _order: *const Fmi2Integer,
-                _v: *const Fmi2Real,
-            ) -> Fmi2Status {
-                ffi::unsupported_cs::<M>(
-                    c,
-                    "fmi2SetRealInputDerivatives",
-                    "canInterpolateInputs is false",
-                )
-            }
-            #[no_mangle]
-            pub unsafe extern "C" fn fmi2GetRealOutputDerivatives(
-                c: Fmi2Component,
-                _vr: *const Fmi2ValueReference,
-                _n: usize,
-                _order: *const Fmi2Integer,
-                _v: *mut Fmi2Real,
-            ) -> Fmi2Status {
-                ffi::unsupported_cs::<M>(
-                    c,
-                    "fmi2GetRealOutputDerivatives",
-                    "maxOutputDerivativeOrder is 0",
-                )
-            }
-            #[no_mangle]
-            pub unsafe extern "C" fn fmi2DoStep(
-                c: Fmi2Component,
-                t: Fmi2Real,
-                h: Fmi2Real,
-                no_set_prior: Fmi2Boolean,
-            ) -> Fmi2Status {
-                ffi::do_step::<M>(c, t, h, no_set_prior)
-            }
-            #[no_mangle]
-            pub unsafe extern "C" fn fmi2CancelStep(c: Fmi2Component) -> Fmi2Status {
-                ffi::unsupported_cs::<M>(
-                    c,
-                    "fmi2CancelStep",
-                    "fmi2DoStep is synchronous (canRunAsynchronuously is false)",
-                )
-            }
-            #[no_mangle]
-            pub unsafe extern "C" fn fmi2GetStatus(
-                c: Fmi2Component,
-                kind: Fmi2StatusKind,
-                v: *mut Fmi2Status,
-            ) -> Fmi2Status {
-                ffi::get_status::<M>(c, kind, v)
-            }
-            #[no_mangle]
-            pub unsafe extern "C" fn fmi2GetRealStatus(
-                c: Fmi2Component,
-                kind: Fmi2StatusKind,
-                v: *mut Fmi2Real,
-            ) -> Fmi2Status {
-                ffi::get_real_status::<M>(c, kind, v)
-            }
-            #[no_mangle]
-            pub unsafe extern "C" fn fmi2GetIntegerStatus(
-                c: Fmi2Component,
-                kind: Fmi2StatusKind,
-                v: *mut Fmi2Integer,
-            ) -> Fmi2Status {
-                ffi::get_integer_status::<M>(c, kind, v)
-            }
-            #[no_mangle]
-            pub unsafe extern "C" fn fmi2GetBooleanStatus(
-                c: Fmi2Component,
-                kind: Fmi2StatusKind,
-                v: *mut Fmi2Boolean,
-            ) -> Fmi2Status {
-                ffi::get_boolean_status::<M>(c, kind, v)
-            }
-            #[no_mangle]
-            pub unsafe extern "C" fn fmi2GetStringStatus(
-                c: Fmi2Component,
-                kind: Fmi2StatusKind,
-                v: *mut Fmi2String,
-            ) -> Fmi2Status {
-                ffi::get_string_status::<M>(c, kind, v)
+            $crate::c_exports! { M;
+                fmi2GetTypesPlatform() -> *const c_char => f2::types_platform;
+                fmi2GetVersion() -> *const c_char => f2::version;
+                fmi2SetDebugLogging(c: Fmi2Component, on: Fmi2Boolean, n: usize, cats: *const Fmi2String)
+                    -> Fmi2Status => f2::set_debug_logging;
+                fmi2Instantiate(name: Fmi2String, fmu_type: Fmi2Type, guid: Fmi2String, resources: Fmi2String,
+                    functions: *const Fmi2CallbackFunctions, visible: Fmi2Boolean, logging_on: Fmi2Boolean)
+                    -> Fmi2Component => instantiate f2::instantiate;
+                fmi2FreeInstance(c: Fmi2Component) => f2::free_instance;
+                fmi2SetupExperiment(c: Fmi2Component, tol_defined: Fmi2Boolean, tol: Fmi2Real, start: Fmi2Real,
+                    stop_defined: Fmi2Boolean, stop: Fmi2Real) -> Fmi2Status => f2::setup_experiment;
+                fmi2EnterInitializationMode(c: Fmi2Component) -> Fmi2Status => f2::enter_initialization_mode;
+                fmi2ExitInitializationMode(c: Fmi2Component) -> Fmi2Status => f2::exit_initialization_mode;
+                fmi2Terminate(c: Fmi2Component) -> Fmi2Status => f2::terminate;
+                fmi2Reset(c: Fmi2Component) -> Fmi2Status => f2::reset;
+
+                fmi2GetReal(c: Fmi2Component, vr: Vr, n: usize, v: *mut Fmi2Real) -> Fmi2Status => f2::get_real;
+                fmi2GetInteger(c: Fmi2Component, vr: Vr, n: usize, v: *mut Fmi2Integer) -> Fmi2Status
+                    => f2::get_integer;
+                fmi2GetBoolean(c: Fmi2Component, vr: Vr, n: usize, v: *mut Fmi2Boolean) -> Fmi2Status
+                    => f2::get_boolean;
+                fmi2GetString(c: Fmi2Component, vr: Vr, n: usize, v: *mut Fmi2String) -> Fmi2Status
+                    => f2::get_string;
+                fmi2SetReal(c: Fmi2Component, vr: Vr, n: usize, v: *const Fmi2Real) -> Fmi2Status => f2::set_real;
+                fmi2SetInteger(c: Fmi2Component, vr: Vr, n: usize, v: *const Fmi2Integer) -> Fmi2Status
+                    => f2::set_integer;
+                fmi2SetBoolean(c: Fmi2Component, vr: Vr, n: usize, v: *const Fmi2Boolean) -> Fmi2Status
+                    => f2::set_boolean;
+                fmi2SetString(c: Fmi2Component, vr: Vr, n: usize, v: *const Fmi2String) -> Fmi2Status
+                    => f2::set_string;
+
+                fmi2GetFMUstate(c: Fmi2Component, s: *mut Fmi2FMUstate) -> Fmi2Status => f2::get_fmu_state;
+                fmi2SetFMUstate(c: Fmi2Component, s: Fmi2FMUstate) -> Fmi2Status => f2::set_fmu_state;
+                fmi2FreeFMUstate(c: Fmi2Component, s: *mut Fmi2FMUstate) -> Fmi2Status => f2::free_fmu_state;
+                fmi2SerializedFMUstateSize(c: Fmi2Component, s: Fmi2FMUstate, size: *mut usize) -> Fmi2Status
+                    => f2::serialized_fmu_state_size;
+                fmi2SerializeFMUstate(c: Fmi2Component, s: Fmi2FMUstate, bytes: *mut Fmi2Byte, size: usize)
+                    -> Fmi2Status => f2::serialize_fmu_state;
+                fmi2DeSerializeFMUstate(c: Fmi2Component, bytes: *const Fmi2Byte, size: usize, s: *mut Fmi2FMUstate)
+                    -> Fmi2Status => f2::deserialize_fmu_state;
+
+                fmi2GetDirectionalDerivative(c: Fmi2Component, _unknown: Vr, _nu: usize, _known: Vr, _nk: usize,
+                    _dv_known: *const Fmi2Real, _dv_unknown: *mut Fmi2Real) -> Fmi2Status
+                    => f2::unsupported(c, name, "providesDirectionalDerivative is false");
+
+                // Co-Simulation
+                fmi2SetRealInputDerivatives(c: Fmi2Component, _vr: Vr, _n: usize, _order: *const Fmi2Integer,
+                    _v: *const Fmi2Real) -> Fmi2Status
+                    => f2::unsupported_cs(c, name, "canInterpolateInputs is false");
+                fmi2GetRealOutputDerivatives(c: Fmi2Component, _vr: Vr, _n: usize, _order: *const Fmi2Integer,
+                    _v: *mut Fmi2Real) -> Fmi2Status
+                    => f2::unsupported_cs(c, name, "maxOutputDerivativeOrder is 0");
+                fmi2DoStep(c: Fmi2Component, t: Fmi2Real, h: Fmi2Real, no_set_prior: Fmi2Boolean) -> Fmi2Status
+                    => f2::do_step;
+                fmi2CancelStep(c: Fmi2Component) -> Fmi2Status
+                    => f2::unsupported_cs(c, name, "fmi2DoStep is synchronous (canRunAsynchronuously is false)");
+                fmi2GetStatus(c: Fmi2Component, kind: Fmi2StatusKind, v: *mut Fmi2Status) -> Fmi2Status
+                    => f2::get_status;
+                fmi2GetRealStatus(c: Fmi2Component, kind: Fmi2StatusKind, v: *mut Fmi2Real) -> Fmi2Status
+                    => f2::get_real_status;
+                fmi2GetIntegerStatus(c: Fmi2Component, kind: Fmi2StatusKind, v: *mut Fmi2Integer) -> Fmi2Status
+                    => f2::get_integer_status;
+                fmi2GetBooleanStatus(c: Fmi2Component, kind: Fmi2StatusKind, v: *mut Fmi2Boolean) -> Fmi2Status
+                    => f2::get_boolean_status;
+                fmi2GetStringStatus(c: Fmi2Component, kind: Fmi2StatusKind, v: *mut Fmi2String) -> Fmi2Status
+                    => f2::get_string_status;
+
+                // Model Exchange
+                fmi2EnterEventMode(c: Fmi2Component) -> Fmi2Status => me::enter_event_mode;
+                fmi2NewDiscreteStates(c: Fmi2Component, info: *mut Fmi2EventInfo) -> Fmi2Status
+                    => me::new_discrete_states;
+                fmi2EnterContinuousTimeMode(c: Fmi2Component) -> Fmi2Status => me::enter_continuous_time_mode;
+                fmi2CompletedIntegratorStep(c: Fmi2Component, no_set_prior: Fmi2Boolean,
+                    enter_event_mode: *mut Fmi2Boolean, terminate: *mut Fmi2Boolean) -> Fmi2Status
+                    => me::completed_integrator_step;
+                fmi2SetTime(c: Fmi2Component, t: Fmi2Real) -> Fmi2Status => me::set_time;
+                fmi2SetContinuousStates(c: Fmi2Component, x: *const Fmi2Real, nx: usize) -> Fmi2Status
+                    => me::set_continuous_states;
+                fmi2GetDerivatives(c: Fmi2Component, v: *mut Fmi2Real, n: usize) -> Fmi2Status
+                    => me::get_derivatives;
+                fmi2GetEventIndicators(c: Fmi2Component, v: *mut Fmi2Real, n: usize) -> Fmi2Status
+                    => me::get_event_indicators;
+                fmi2GetContinuousStates(c: Fmi2Component, v: *mut Fmi2Real, n: usize) -> Fmi2Status
+                    => me::get_continuous_states;
+                fmi2GetNominalsOfContinuousStates(c: Fmi2Component, v: *mut Fmi2Real, n: usize) -> Fmi2Status
+                    => me::get_nominals;
             }
         }
     };

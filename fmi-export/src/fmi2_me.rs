@@ -1,4 +1,4 @@
-//! The FMI 2.0 Model Exchange functions (see [`export_fmi2_me!`](crate::export_fmi2_me)): thin
+//! The FMI 2.0 Model Exchange functions (the Model Exchange rows of [`export_fmi2!`](crate::export_fmi2)): thin
 //! shells around [`crate::core::model_exchange`], sharing the Co-Simulation adapter's
 //! conversions. An instance made with `fmuType = fmi2ModelExchange` uses them; the functions
 //! common to both interfaces (get/set, FMU state, initialization) are the adapter's.
@@ -133,85 +133,4 @@ pub unsafe fn get_event_indicators<M: CoSimModel>(
             inst.get_event_indicators(n)
         })
     }
-}
-
-/// The FMI 2.0 Model Exchange functions, inside [`export_fmi2!`](crate::export_fmi2)'s module.
-#[macro_export]
-macro_rules! export_fmi2_me {
-    ($model:ty) => {
-        use $crate::c_types::{Fmi2Boolean, Fmi2Component, Fmi2EventInfo, Fmi2Real, Fmi2Status};
-        #[no_mangle]
-        pub unsafe extern "C" fn fmi2EnterEventMode(c: Fmi2Component) -> Fmi2Status {
-            $crate::fmi2_me::enter_event_mode::<$model>(c)
-        }
-        #[no_mangle]
-        pub unsafe extern "C" fn fmi2NewDiscreteStates(
-            c: Fmi2Component,
-            info: *mut Fmi2EventInfo,
-        ) -> Fmi2Status {
-            $crate::fmi2_me::new_discrete_states::<$model>(c, info)
-        }
-        #[no_mangle]
-        pub unsafe extern "C" fn fmi2EnterContinuousTimeMode(c: Fmi2Component) -> Fmi2Status {
-            $crate::fmi2_me::enter_continuous_time_mode::<$model>(c)
-        }
-        #[no_mangle]
-        pub unsafe extern "C" fn fmi2CompletedIntegratorStep(
-            c: Fmi2Component,
-            no_set_prior: Fmi2Boolean,
-            enter_event_mode: *mut Fmi2Boolean,
-            terminate: *mut Fmi2Boolean,
-        ) -> Fmi2Status {
-            $crate::fmi2_me::completed_integrator_step::<$model>(
-                c,
-                no_set_prior,
-                enter_event_mode,
-                terminate,
-            )
-        }
-        #[no_mangle]
-        pub unsafe extern "C" fn fmi2SetTime(c: Fmi2Component, t: Fmi2Real) -> Fmi2Status {
-            $crate::fmi2_me::set_time::<$model>(c, t)
-        }
-        #[no_mangle]
-        pub unsafe extern "C" fn fmi2SetContinuousStates(
-            c: Fmi2Component,
-            x: *const Fmi2Real,
-            nx: usize,
-        ) -> Fmi2Status {
-            $crate::fmi2_me::set_continuous_states::<$model>(c, x, nx)
-        }
-        #[no_mangle]
-        pub unsafe extern "C" fn fmi2GetDerivatives(
-            c: Fmi2Component,
-            v: *mut Fmi2Real,
-            n: usize,
-        ) -> Fmi2Status {
-            $crate::fmi2_me::get_derivatives::<$model>(c, v, n)
-        }
-        #[no_mangle]
-        pub unsafe extern "C" fn fmi2GetEventIndicators(
-            c: Fmi2Component,
-            v: *mut Fmi2Real,
-            n: usize,
-        ) -> Fmi2Status {
-            $crate::fmi2_me::get_event_indicators::<$model>(c, v, n)
-        }
-        #[no_mangle]
-        pub unsafe extern "C" fn fmi2GetContinuousStates(
-            c: Fmi2Component,
-            v: *mut Fmi2Real,
-            n: usize,
-        ) -> Fmi2Status {
-            $crate::fmi2_me::get_continuous_states::<$model>(c, v, n)
-        }
-        #[no_mangle]
-        pub unsafe extern "C" fn fmi2GetNominalsOfContinuousStates(
-            c: Fmi2Component,
-            v: *mut Fmi2Real,
-            n: usize,
-        ) -> Fmi2Status {
-            $crate::fmi2_me::get_nominals::<$model>(c, v, n)
-        }
-    };
 }

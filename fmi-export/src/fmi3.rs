@@ -759,535 +759,181 @@ macro_rules! export_fmi3 {
             use ::std::os::raw::c_char;
             use $crate::c_types::*;
             use $crate::fmi3 as f3;
+            use $crate::fmi3_me as me;
             type M = $model;
             type Inst = Fmi3Instance;
             type Vr = *const Fmi3ValueReference;
+            type St = Fmi3Status;
 
-            #[no_mangle]
-            pub extern "C" fn fmi3GetVersion() -> *const c_char {
-                f3::version()
-            }
-            #[no_mangle]
-            pub unsafe extern "C" fn fmi3SetDebugLogging(
-                c: Inst,
-                on: Fmi3Boolean,
-                n: usize,
-                cats: *const Fmi3String,
-            ) -> Fmi3Status {
-                f3::set_debug_logging::<M>(c, on, n, cats)
-            }
-            #[no_mangle]
-            pub unsafe extern "C" fn fmi3InstantiateCoSimulation(
-                name: Fmi3String,
-                token: Fmi3String,
-                resources: Fmi3String,
-                visible: Fmi3Boolean,
-                logging_on: Fmi3Boolean,
-                event_mode_used: Fmi3Boolean,
-                early_return_allowed: Fmi3Boolean,
-                required: Vr,
-                n_required: usize,
-                env: Fmi3InstanceEnvironment,
-                log_message: Fmi3LogMessageCallback,
-                intermediate_update: Fmi3IntermediateUpdateCallback,
-            ) -> Fmi3Instance {
-                $crate::abi::install_panic_hook();
-                f3::instantiate_co_simulation::<M>(
-                    name,
-                    token,
-                    resources,
-                    visible,
-                    logging_on,
-                    event_mode_used,
-                    early_return_allowed,
-                    required,
-                    n_required,
-                    env,
-                    log_message,
-                    intermediate_update,
-                )
-            }
-            #[no_mangle]
-            pub unsafe extern "C" fn fmi3InstantiateScheduledExecution(
-                _name: Fmi3String,
-                _token: Fmi3String,
-                _resources: Fmi3String,
-                _visible: Fmi3Boolean,
-                _logging_on: Fmi3Boolean,
-                env: Fmi3InstanceEnvironment,
-                log_message: Fmi3LogMessageCallback,
-                _clock_update: Fmi3ClockUpdateCallback,
-                _lock_preemption: Fmi3LockPreemptionCallback,
-                _unlock_preemption: Fmi3UnlockPreemptionCallback,
-            ) -> Fmi3Instance {
-                f3::instantiate_other::<M>("fmi3InstantiateScheduledExecution", log_message, env)
-            }
-            #[no_mangle]
-            pub unsafe extern "C" fn fmi3FreeInstance(c: Inst) {
-                f3::free_instance::<M>(c)
-            }
-            #[no_mangle]
-            pub unsafe extern "C" fn fmi3EnterInitializationMode(
-                c: Inst,
-                tol_defined: Fmi3Boolean,
-                tol: f64,
-                start: f64,
-                stop_defined: Fmi3Boolean,
-                stop: f64,
-            ) -> Fmi3Status {
-                f3::enter_initialization_mode::<M>(c, tol_defined, tol, start, stop_defined, stop)
-            }
-            #[no_mangle]
-            pub unsafe extern "C" fn fmi3ExitInitializationMode(c: Inst) -> Fmi3Status {
-                f3::exit_initialization_mode::<M>(c)
-            }
-            #[no_mangle]
-            pub unsafe extern "C" fn fmi3Terminate(c: Inst) -> Fmi3Status {
-                f3::terminate::<M>(c)
-            }
-            #[no_mangle]
-            pub unsafe extern "C" fn fmi3Reset(c: Inst) -> Fmi3Status {
-                f3::reset::<M>(c)
-            }
+            $crate::c_exports! { M;
+                fmi3GetVersion() -> *const c_char => f3::version;
+                fmi3SetDebugLogging(c: Inst, on: Fmi3Boolean, n: usize, cats: *const Fmi3String) -> St
+                    => f3::set_debug_logging;
+                fmi3InstantiateCoSimulation(name: Fmi3String, token: Fmi3String, resources: Fmi3String,
+                    visible: Fmi3Boolean, logging_on: Fmi3Boolean, event_mode_used: Fmi3Boolean,
+                    early_return_allowed: Fmi3Boolean, required: Vr, n_required: usize,
+                    env: Fmi3InstanceEnvironment, log_message: Fmi3LogMessageCallback,
+                    intermediate_update: Fmi3IntermediateUpdateCallback) -> Inst
+                    => instantiate f3::instantiate_co_simulation;
+                fmi3InstantiateModelExchange(name: Fmi3String, token: Fmi3String, resources: Fmi3String,
+                    visible: Fmi3Boolean, logging_on: Fmi3Boolean, env: Fmi3InstanceEnvironment,
+                    log_message: Fmi3LogMessageCallback) -> Inst
+                    => instantiate me::instantiate_model_exchange;
+                fmi3InstantiateScheduledExecution(_name: Fmi3String, _token: Fmi3String, _resources: Fmi3String,
+                    _visible: Fmi3Boolean, _logging_on: Fmi3Boolean, env: Fmi3InstanceEnvironment,
+                    log_message: Fmi3LogMessageCallback, _clock_update: Fmi3ClockUpdateCallback,
+                    _lock_preemption: Fmi3LockPreemptionCallback, _unlock_preemption: Fmi3UnlockPreemptionCallback)
+                    -> Inst => {
+                    f3::instantiate_other::<M>("fmi3InstantiateScheduledExecution", log_message, env)
+                }
+                fmi3FreeInstance(c: Inst) => f3::free_instance;
+                fmi3EnterInitializationMode(c: Inst, tol_defined: Fmi3Boolean, tol: f64, start: f64,
+                    stop_defined: Fmi3Boolean, stop: f64) -> St => f3::enter_initialization_mode;
+                fmi3ExitInitializationMode(c: Inst) -> St => f3::exit_initialization_mode;
+                fmi3Terminate(c: Inst) -> St => f3::terminate;
+                fmi3Reset(c: Inst) -> St => f3::reset;
 
-            // Getting and setting variable values: the four types of the FMU …
-            #[no_mangle]
-            pub unsafe extern "C" fn fmi3GetFloat64(
-                c: Inst,
-                vr: Vr,
-                nvr: usize,
-                v: *mut f64,
-                nv: usize,
-            ) -> Fmi3Status {
-                f3::get_float64::<M>(c, vr, nvr, v, nv)
-            }
-            #[no_mangle]
-            pub unsafe extern "C" fn fmi3GetInt32(
-                c: Inst,
-                vr: Vr,
-                nvr: usize,
-                v: *mut i32,
-                nv: usize,
-            ) -> Fmi3Status {
-                f3::get_int32::<M>(c, vr, nvr, v, nv)
-            }
-            #[no_mangle]
-            pub unsafe extern "C" fn fmi3GetBoolean(
-                c: Inst,
-                vr: Vr,
-                nvr: usize,
-                v: *mut Fmi3Boolean,
-                nv: usize,
-            ) -> Fmi3Status {
-                f3::get_boolean::<M>(c, vr, nvr, v, nv)
-            }
-            #[no_mangle]
-            pub unsafe extern "C" fn fmi3GetString(
-                c: Inst,
-                vr: Vr,
-                nvr: usize,
-                v: *mut Fmi3String,
-                nv: usize,
-            ) -> Fmi3Status {
-                f3::get_string::<M>(c, vr, nvr, v, nv)
-            }
-            #[no_mangle]
-            pub unsafe extern "C" fn fmi3SetFloat64(
-                c: Inst,
-                vr: Vr,
-                nvr: usize,
-                v: *const f64,
-                nv: usize,
-            ) -> Fmi3Status {
-                f3::set_float64::<M>(c, vr, nvr, v, nv)
-            }
-            #[no_mangle]
-            pub unsafe extern "C" fn fmi3SetInt32(
-                c: Inst,
-                vr: Vr,
-                nvr: usize,
-                v: *const i32,
-                nv: usize,
-            ) -> Fmi3Status {
-                f3::set_int32::<M>(c, vr, nvr, v, nv)
-            }
-            #[no_mangle]
-            pub unsafe extern "C" fn fmi3SetBoolean(
-                c: Inst,
-                vr: Vr,
-                nvr: usize,
-                v: *const Fmi3Boolean,
-                nv: usize,
-            ) -> Fmi3Status {
-                f3::set_boolean::<M>(c, vr, nvr, v, nv)
-            }
-            #[no_mangle]
-            pub unsafe extern "C" fn fmi3SetString(
-                c: Inst,
-                vr: Vr,
-                nvr: usize,
-                v: *const Fmi3String,
-                nv: usize,
-            ) -> Fmi3Status {
-                f3::set_string::<M>(c, vr, nvr, v, nv)
-            }
+                // Getting and setting variable values: the types of the FMU …
+                fmi3GetFloat64(c: Inst, vr: Vr, nvr: usize, v: *mut f64, nv: usize) -> St => f3::get_float64;
+                fmi3GetInt32(c: Inst, vr: Vr, nvr: usize, v: *mut i32, nv: usize) -> St => f3::get_int32;
+                fmi3GetUInt64(c: Inst, vr: Vr, nvr: usize, v: *mut u64, nv: usize) -> St => f3::get_uint64;
+                fmi3GetBoolean(c: Inst, vr: Vr, nvr: usize, v: *mut Fmi3Boolean, nv: usize) -> St
+                    => f3::get_boolean;
+                fmi3GetString(c: Inst, vr: Vr, nvr: usize, v: *mut Fmi3String, nv: usize) -> St => f3::get_string;
+                fmi3SetFloat64(c: Inst, vr: Vr, nvr: usize, v: *const f64, nv: usize) -> St => f3::set_float64;
+                fmi3SetInt32(c: Inst, vr: Vr, nvr: usize, v: *const i32, nv: usize) -> St => f3::set_int32;
+                fmi3SetUInt64(c: Inst, vr: Vr, nvr: usize, v: *const u64, nv: usize) -> St => f3::set_uint64;
+                fmi3SetBoolean(c: Inst, vr: Vr, nvr: usize, v: *const Fmi3Boolean, nv: usize) -> St
+                    => f3::set_boolean;
+                fmi3SetString(c: Inst, vr: Vr, nvr: usize, v: *const Fmi3String, nv: usize) -> St
+                    => f3::set_string;
 
-            // … and the types it has no variables of.
-            $crate::fmi3_no_such_type! {
-                fmi3GetFloat32: "Float32", *mut f32;
-                fmi3GetInt8: "Int8", *mut i8;
-                fmi3GetUInt8: "UInt8", *mut u8;
-                fmi3GetInt16: "Int16", *mut i16;
-                fmi3GetUInt16: "UInt16", *mut u16;
-                fmi3GetUInt32: "UInt32", *mut u32;
-                fmi3GetInt64: "Int64", *mut i64;
-                fmi3SetFloat32: "Float32", *const f32;
-                fmi3SetInt8: "Int8", *const i8;
-                fmi3SetUInt8: "UInt8", *const u8;
-                fmi3SetInt16: "Int16", *const i16;
-                fmi3SetUInt16: "UInt16", *const u16;
-                fmi3SetUInt32: "UInt32", *const u32;
-                fmi3SetInt64: "Int64", *const i64;
-            }
-            #[no_mangle]
-            pub unsafe extern "C" fn fmi3GetUInt64(
-                c: Inst,
-                vr: Vr,
-                nvr: usize,
-                v: *mut u64,
-                nv: usize,
-            ) -> Fmi3Status {
-                f3::get_uint64::<M>(c, vr, nvr, v, nv)
-            }
-            #[no_mangle]
-            pub unsafe extern "C" fn fmi3SetUInt64(
-                c: Inst,
-                vr: Vr,
-                nvr: usize,
-                v: *const u64,
-                nv: usize,
-            ) -> Fmi3Status {
-                f3::set_uint64::<M>(c, vr, nvr, v, nv)
-            }
-            #[no_mangle]
-            pub unsafe extern "C" fn fmi3GetBinary(
-                c: Inst,
-                vr: Vr,
-                nvr: usize,
-                _sizes: *mut usize,
-                _v: *mut Fmi3Binary,
-                _nv: usize,
-            ) -> Fmi3Status {
-                f3::no_such_type::<M>(c, "fmi3GetBinary", "Binary", vr, nvr)
-            }
-            #[no_mangle]
-            pub unsafe extern "C" fn fmi3SetBinary(
-                c: Inst,
-                vr: Vr,
-                nvr: usize,
-                _sizes: *const usize,
-                _v: *const Fmi3Binary,
-                _nv: usize,
-            ) -> Fmi3Status {
-                f3::no_such_type::<M>(c, "fmi3SetBinary", "Binary", vr, nvr)
-            }
-            #[no_mangle]
-            pub unsafe extern "C" fn fmi3GetClock(
-                c: Inst,
-                vr: Vr,
-                nvr: usize,
-                _v: *mut Fmi3Clock,
-            ) -> Fmi3Status {
-                f3::no_such_type::<M>(c, "fmi3GetClock", "Clock", vr, nvr)
-            }
-            #[no_mangle]
-            pub unsafe extern "C" fn fmi3SetClock(
-                c: Inst,
-                vr: Vr,
-                nvr: usize,
-                _v: *const Fmi3Clock,
-            ) -> Fmi3Status {
-                f3::no_such_type::<M>(c, "fmi3SetClock", "Clock", vr, nvr)
-            }
+                // … and the types it has no variables of.
+                fmi3GetFloat32(c: Inst, vr: Vr, nvr: usize, _v: *mut f32, _nv: usize) -> St
+                    => f3::no_such_type(c, name, "Float32", vr, nvr);
+                fmi3GetInt8(c: Inst, vr: Vr, nvr: usize, _v: *mut i8, _nv: usize) -> St
+                    => f3::no_such_type(c, name, "Int8", vr, nvr);
+                fmi3GetUInt8(c: Inst, vr: Vr, nvr: usize, _v: *mut u8, _nv: usize) -> St
+                    => f3::no_such_type(c, name, "UInt8", vr, nvr);
+                fmi3GetInt16(c: Inst, vr: Vr, nvr: usize, _v: *mut i16, _nv: usize) -> St
+                    => f3::no_such_type(c, name, "Int16", vr, nvr);
+                fmi3GetUInt16(c: Inst, vr: Vr, nvr: usize, _v: *mut u16, _nv: usize) -> St
+                    => f3::no_such_type(c, name, "UInt16", vr, nvr);
+                fmi3GetUInt32(c: Inst, vr: Vr, nvr: usize, _v: *mut u32, _nv: usize) -> St
+                    => f3::no_such_type(c, name, "UInt32", vr, nvr);
+                fmi3GetInt64(c: Inst, vr: Vr, nvr: usize, _v: *mut i64, _nv: usize) -> St
+                    => f3::no_such_type(c, name, "Int64", vr, nvr);
+                fmi3SetFloat32(c: Inst, vr: Vr, nvr: usize, _v: *const f32, _nv: usize) -> St
+                    => f3::no_such_type(c, name, "Float32", vr, nvr);
+                fmi3SetInt8(c: Inst, vr: Vr, nvr: usize, _v: *const i8, _nv: usize) -> St
+                    => f3::no_such_type(c, name, "Int8", vr, nvr);
+                fmi3SetUInt8(c: Inst, vr: Vr, nvr: usize, _v: *const u8, _nv: usize) -> St
+                    => f3::no_such_type(c, name, "UInt8", vr, nvr);
+                fmi3SetInt16(c: Inst, vr: Vr, nvr: usize, _v: *const i16, _nv: usize) -> St
+                    => f3::no_such_type(c, name, "Int16", vr, nvr);
+                fmi3SetUInt16(c: Inst, vr: Vr, nvr: usize, _v: *const u16, _nv: usize) -> St
+                    => f3::no_such_type(c, name, "UInt16", vr, nvr);
+                fmi3SetUInt32(c: Inst, vr: Vr, nvr: usize, _v: *const u32, _nv: usize) -> St
+                    => f3::no_such_type(c, name, "UInt32", vr, nvr);
+                fmi3SetInt64(c: Inst, vr: Vr, nvr: usize, _v: *const i64, _nv: usize) -> St
+                    => f3::no_such_type(c, name, "Int64", vr, nvr);
+                fmi3GetBinary(c: Inst, vr: Vr, nvr: usize, _sizes: *mut usize, _v: *mut Fmi3Binary, _nv: usize)
+                    -> St => f3::no_such_type(c, name, "Binary", vr, nvr);
+                fmi3SetBinary(c: Inst, vr: Vr, nvr: usize, _sizes: *const usize, _v: *const Fmi3Binary,
+                    _nv: usize) -> St => f3::no_such_type(c, name, "Binary", vr, nvr);
+                fmi3GetClock(c: Inst, vr: Vr, nvr: usize, _v: *mut Fmi3Clock) -> St
+                    => f3::no_such_type(c, name, "Clock", vr, nvr);
+                fmi3SetClock(c: Inst, vr: Vr, nvr: usize, _v: *const Fmi3Clock) -> St
+                    => f3::no_such_type(c, name, "Clock", vr, nvr);
 
-            // Variable dependencies
-            #[no_mangle]
-            pub unsafe extern "C" fn fmi3GetNumberOfVariableDependencies(
-                c: Inst,
-                _vr: Fmi3ValueReference,
-                _n: *mut usize,
-            ) -> Fmi3Status {
-                f3::unsupported::<M>(
-                    c,
-                    "fmi3GetNumberOfVariableDependencies",
-                    "providesPerElementDependencies is false; see ModelStructure",
-                )
-            }
-            #[no_mangle]
-            pub unsafe extern "C" fn fmi3GetVariableDependencies(
-                c: Inst,
-                _dependent: Fmi3ValueReference,
-                _element_indices_of_dependent: *mut usize,
-                _independents: *mut Fmi3ValueReference,
-                _element_indices_of_independents: *mut usize,
-                _kinds: *mut Fmi3DependencyKind,
-                _n: usize,
-            ) -> Fmi3Status {
-                f3::unsupported::<M>(
-                    c,
-                    "fmi3GetVariableDependencies",
-                    "providesPerElementDependencies is false; see ModelStructure",
-                )
-            }
+                // Variable dependencies
+                fmi3GetNumberOfVariableDependencies(c: Inst, _vr: Fmi3ValueReference, _n: *mut usize) -> St
+                    => f3::unsupported(c, name, "providesPerElementDependencies is false; see ModelStructure");
+                fmi3GetVariableDependencies(c: Inst, _dependent: Fmi3ValueReference,
+                    _element_indices_of_dependent: *mut usize, _independents: *mut Fmi3ValueReference,
+                    _element_indices_of_independents: *mut usize, _kinds: *mut Fmi3DependencyKind, _n: usize)
+                    -> St => f3::unsupported(c, name, "providesPerElementDependencies is false; see ModelStructure");
 
-            // FMU state
-            #[no_mangle]
-            pub unsafe extern "C" fn fmi3GetFMUState(c: Inst, s: *mut Fmi3FMUState) -> Fmi3Status {
-                f3::get_fmu_state::<M>(c, s)
-            }
-            #[no_mangle]
-            pub unsafe extern "C" fn fmi3SetFMUState(c: Inst, s: Fmi3FMUState) -> Fmi3Status {
-                f3::set_fmu_state::<M>(c, s)
-            }
-            #[no_mangle]
-            pub unsafe extern "C" fn fmi3FreeFMUState(c: Inst, s: *mut Fmi3FMUState) -> Fmi3Status {
-                f3::free_fmu_state::<M>(c, s)
-            }
-            #[no_mangle]
-            pub unsafe extern "C" fn fmi3SerializedFMUStateSize(
-                c: Inst,
-                s: Fmi3FMUState,
-                size: *mut usize,
-            ) -> Fmi3Status {
-                f3::serialized_fmu_state_size::<M>(c, s, size)
-            }
-            #[no_mangle]
-            pub unsafe extern "C" fn fmi3SerializeFMUState(
-                c: Inst,
-                s: Fmi3FMUState,
-                bytes: *mut Fmi3Byte,
-                size: usize,
-            ) -> Fmi3Status {
-                f3::serialize_fmu_state::<M>(c, s, bytes, size)
-            }
-            #[no_mangle]
-            pub unsafe extern "C" fn fmi3DeserializeFMUState(
-                c: Inst,
-                bytes: *const Fmi3Byte,
-                size: usize,
-                s: *mut Fmi3FMUState,
-            ) -> Fmi3Status {
-                f3::deserialize_fmu_state::<M>(c, bytes, size, s)
-            }
+                // FMU state
+                fmi3GetFMUState(c: Inst, s: *mut Fmi3FMUState) -> St => f3::get_fmu_state;
+                fmi3SetFMUState(c: Inst, s: Fmi3FMUState) -> St => f3::set_fmu_state;
+                fmi3FreeFMUState(c: Inst, s: *mut Fmi3FMUState) -> St => f3::free_fmu_state;
+                fmi3SerializedFMUStateSize(c: Inst, s: Fmi3FMUState, size: *mut usize) -> St
+                    => f3::serialized_fmu_state_size;
+                fmi3SerializeFMUState(c: Inst, s: Fmi3FMUState, bytes: *mut Fmi3Byte, size: usize) -> St
+                    => f3::serialize_fmu_state;
+                fmi3DeserializeFMUState(c: Inst, bytes: *const Fmi3Byte, size: usize, s: *mut Fmi3FMUState) -> St
+                    => f3::deserialize_fmu_state;
 
-            // Derivatives
-            #[no_mangle]
-            pub unsafe extern "C" fn fmi3GetDirectionalDerivative(
-                c: Inst,
-                _unknowns: Vr,
-                _n_unknowns: usize,
-                _knowns: Vr,
-                _n_knowns: usize,
-                _seed: *const f64,
-                _n_seed: usize,
-                _sensitivity: *mut f64,
-                _n_sensitivity: usize,
-            ) -> Fmi3Status {
-                f3::unsupported::<M>(
-                    c,
-                    "fmi3GetDirectionalDerivative",
-                    "providesDirectionalDerivatives is false",
-                )
-            }
-            #[no_mangle]
-            pub unsafe extern "C" fn fmi3GetAdjointDerivative(
-                c: Inst,
-                _unknowns: Vr,
-                _n_unknowns: usize,
-                _knowns: Vr,
-                _n_knowns: usize,
-                _seed: *const f64,
-                _n_seed: usize,
-                _sensitivity: *mut f64,
-                _n_sensitivity: usize,
-            ) -> Fmi3Status {
-                f3::unsupported::<M>(
-                    c,
-                    "fmi3GetAdjointDerivative",
-                    "providesAdjointDerivatives is false",
-                )
-            }
+                // Derivatives
+                fmi3GetDirectionalDerivative(c: Inst, _unknowns: Vr, _n_unknowns: usize, _knowns: Vr,
+                    _n_knowns: usize, _seed: *const f64, _n_seed: usize, _sensitivity: *mut f64,
+                    _n_sensitivity: usize) -> St
+                    => f3::unsupported(c, name, "providesDirectionalDerivatives is false");
+                fmi3GetAdjointDerivative(c: Inst, _unknowns: Vr, _n_unknowns: usize, _knowns: Vr,
+                    _n_knowns: usize, _seed: *const f64, _n_seed: usize, _sensitivity: *mut f64,
+                    _n_sensitivity: usize) -> St
+                    => f3::unsupported(c, name, "providesAdjointDerivatives is false");
 
-            // Configuration Mode
-            #[no_mangle]
-            pub unsafe extern "C" fn fmi3EnterConfigurationMode(c: Inst) -> Fmi3Status {
-                f3::enter_configuration_mode::<M>(c)
-            }
-            #[no_mangle]
-            pub unsafe extern "C" fn fmi3ExitConfigurationMode(c: Inst) -> Fmi3Status {
-                f3::exit_configuration_mode::<M>(c)
-            }
+                // Configuration Mode
+                fmi3EnterConfigurationMode(c: Inst) -> St => f3::enter_configuration_mode;
+                fmi3ExitConfigurationMode(c: Inst) -> St => f3::exit_configuration_mode;
 
-            // Clocks
-            #[no_mangle]
-            pub unsafe extern "C" fn fmi3GetIntervalDecimal(
-                c: Inst,
-                _vr: Vr,
-                _n: usize,
-                _intervals: *mut f64,
-                _qualifiers: *mut Fmi3IntervalQualifier,
-            ) -> Fmi3Status {
-                f3::unsupported::<M>(c, "fmi3GetIntervalDecimal", f3::NO_CLOCKS)
-            }
-            #[no_mangle]
-            pub unsafe extern "C" fn fmi3GetIntervalFraction(
-                c: Inst,
-                _vr: Vr,
-                _n: usize,
-                _counters: *mut u64,
-                _resolutions: *mut u64,
-                _qualifiers: *mut Fmi3IntervalQualifier,
-            ) -> Fmi3Status {
-                f3::unsupported::<M>(c, "fmi3GetIntervalFraction", f3::NO_CLOCKS)
-            }
-            #[no_mangle]
-            pub unsafe extern "C" fn fmi3GetShiftDecimal(
-                c: Inst,
-                _vr: Vr,
-                _n: usize,
-                _shifts: *mut f64,
-            ) -> Fmi3Status {
-                f3::unsupported::<M>(c, "fmi3GetShiftDecimal", f3::NO_CLOCKS)
-            }
-            #[no_mangle]
-            pub unsafe extern "C" fn fmi3GetShiftFraction(
-                c: Inst,
-                _vr: Vr,
-                _n: usize,
-                _counters: *mut u64,
-                _resolutions: *mut u64,
-            ) -> Fmi3Status {
-                f3::unsupported::<M>(c, "fmi3GetShiftFraction", f3::NO_CLOCKS)
-            }
-            #[no_mangle]
-            pub unsafe extern "C" fn fmi3SetIntervalDecimal(
-                c: Inst,
-                _vr: Vr,
-                _n: usize,
-                _intervals: *const f64,
-            ) -> Fmi3Status {
-                f3::unsupported::<M>(c, "fmi3SetIntervalDecimal", f3::NO_CLOCKS)
-            }
-            #[no_mangle]
-            pub unsafe extern "C" fn fmi3SetIntervalFraction(
-                c: Inst,
-                _vr: Vr,
-                _n: usize,
-                _counters: *const u64,
-                _resolutions: *const u64,
-            ) -> Fmi3Status {
-                f3::unsupported::<M>(c, "fmi3SetIntervalFraction", f3::NO_CLOCKS)
-            }
-            #[no_mangle]
-            pub unsafe extern "C" fn fmi3SetShiftDecimal(
-                c: Inst,
-                _vr: Vr,
-                _n: usize,
-                _shifts: *const f64,
-            ) -> Fmi3Status {
-                f3::unsupported::<M>(c, "fmi3SetShiftDecimal", f3::NO_CLOCKS)
-            }
-            #[no_mangle]
-            pub unsafe extern "C" fn fmi3SetShiftFraction(
-                c: Inst,
-                _vr: Vr,
-                _n: usize,
-                _counters: *const u64,
-                _resolutions: *const u64,
-            ) -> Fmi3Status {
-                f3::unsupported::<M>(c, "fmi3SetShiftFraction", f3::NO_CLOCKS)
-            }
-            #[no_mangle]
-            pub unsafe extern "C" fn fmi3EvaluateDiscreteStates(c: Inst) -> Fmi3Status {
-                f3::unsupported::<M>(
-                    c,
-                    "fmi3EvaluateDiscreteStates",
-                    "providesEvaluateDiscreteStates is false",
-                )
-            }
-            // Model Exchange (and Event Mode)
-            $crate::export_fmi3_me!($model);
+                // Clocks
+                fmi3GetIntervalDecimal(c: Inst, _vr: Vr, _n: usize, _intervals: *mut f64,
+                    _qualifiers: *mut Fmi3IntervalQualifier) -> St => f3::unsupported(c, name, f3::NO_CLOCKS);
+                fmi3GetIntervalFraction(c: Inst, _vr: Vr, _n: usize, _counters: *mut u64, _resolutions: *mut u64,
+                    _qualifiers: *mut Fmi3IntervalQualifier) -> St => f3::unsupported(c, name, f3::NO_CLOCKS);
+                fmi3GetShiftDecimal(c: Inst, _vr: Vr, _n: usize, _shifts: *mut f64) -> St
+                    => f3::unsupported(c, name, f3::NO_CLOCKS);
+                fmi3GetShiftFraction(c: Inst, _vr: Vr, _n: usize, _counters: *mut u64, _resolutions: *mut u64)
+                    -> St => f3::unsupported(c, name, f3::NO_CLOCKS);
+                fmi3SetIntervalDecimal(c: Inst, _vr: Vr, _n: usize, _intervals: *const f64) -> St
+                    => f3::unsupported(c, name, f3::NO_CLOCKS);
+                fmi3SetIntervalFraction(c: Inst, _vr: Vr, _n: usize, _counters: *const u64,
+                    _resolutions: *const u64) -> St => f3::unsupported(c, name, f3::NO_CLOCKS);
+                fmi3SetShiftDecimal(c: Inst, _vr: Vr, _n: usize, _shifts: *const f64) -> St
+                    => f3::unsupported(c, name, f3::NO_CLOCKS);
+                fmi3SetShiftFraction(c: Inst, _vr: Vr, _n: usize, _counters: *const u64, _resolutions: *const u64)
+                    -> St => f3::unsupported(c, name, f3::NO_CLOCKS);
+                fmi3EvaluateDiscreteStates(c: Inst) -> St
+                    => f3::unsupported(c, name, "providesEvaluateDiscreteStates is false");
 
-            // Co-Simulation
-            #[no_mangle]
-            pub unsafe extern "C" fn fmi3EnterStepMode(c: Inst) -> Fmi3Status {
-                f3::unsupported_cs::<M>(
-                    c,
-                    "fmi3EnterStepMode",
-                    "without Event Mode, fmi3ExitInitializationMode enters Step Mode",
-                )
-            }
-            #[no_mangle]
-            pub unsafe extern "C" fn fmi3GetOutputDerivatives(
-                c: Inst,
-                _vr: Vr,
-                _nvr: usize,
-                _orders: *const i32,
-                _v: *mut f64,
-                _nv: usize,
-            ) -> Fmi3Status {
-                f3::unsupported_cs::<M>(
-                    c,
-                    "fmi3GetOutputDerivatives",
-                    "maxOutputDerivativeOrder is 0",
-                )
-            }
-            #[no_mangle]
-            pub unsafe extern "C" fn fmi3DoStep(
-                c: Inst,
-                t: f64,
-                h: f64,
-                no_set_prior: Fmi3Boolean,
-                event_handling_needed: *mut Fmi3Boolean,
-                terminate_simulation: *mut Fmi3Boolean,
-                early_return: *mut Fmi3Boolean,
-                last_successful_time: *mut f64,
-            ) -> Fmi3Status {
-                f3::do_step::<M>(
-                    c,
-                    t,
-                    h,
-                    no_set_prior,
-                    event_handling_needed,
-                    terminate_simulation,
-                    early_return,
-                    last_successful_time,
-                )
-            }
+                // Model Exchange (and Event Mode)
+                fmi3EnterEventMode(c: Inst) -> St => me::enter_event_mode;
+                fmi3UpdateDiscreteStates(c: Inst, discrete_states_need_update: *mut Fmi3Boolean,
+                    terminate_simulation: *mut Fmi3Boolean, nominals_changed: *mut Fmi3Boolean,
+                    values_changed: *mut Fmi3Boolean, next_event_time_defined: *mut Fmi3Boolean,
+                    next_event_time: *mut Fmi3Float64) -> St => me::update_discrete_states;
+                fmi3EnterContinuousTimeMode(c: Inst) -> St => me::enter_continuous_time_mode;
+                fmi3CompletedIntegratorStep(c: Inst, no_set_prior: Fmi3Boolean, enter_event_mode: *mut Fmi3Boolean,
+                    terminate: *mut Fmi3Boolean) -> St => me::completed_integrator_step;
+                fmi3SetTime(c: Inst, t: Fmi3Float64) -> St => me::set_time;
+                fmi3SetContinuousStates(c: Inst, x: *const Fmi3Float64, n: usize) -> St => me::set_continuous_states;
+                fmi3GetContinuousStateDerivatives(c: Inst, dx: *mut Fmi3Float64, n: usize) -> St
+                    => me::get_derivatives;
+                fmi3GetEventIndicators(c: Inst, z: *mut Fmi3Float64, n: usize) -> St => me::get_event_indicators;
+                fmi3GetContinuousStates(c: Inst, x: *mut f64, n: usize) -> St => me::get_continuous_states;
+                fmi3GetNominalsOfContinuousStates(c: Inst, nominals: *mut Fmi3Float64, n: usize) -> St
+                    => me::get_nominals;
+                fmi3GetNumberOfEventIndicators(c: Inst, n: *mut usize) -> St
+                    => me::get_number_of(c, name, false, n);
+                fmi3GetNumberOfContinuousStates(c: Inst, n: *mut usize) -> St
+                    => me::get_number_of(c, name, true, n);
 
-            // Scheduled Execution
-            #[no_mangle]
-            pub unsafe extern "C" fn fmi3ActivateModelPartition(
-                c: Inst,
-                _clock: Fmi3ValueReference,
-                _time: f64,
-            ) -> Fmi3Status {
-                f3::unsupported::<M>(c, "fmi3ActivateModelPartition", f3::NOT_SCHEDULED)
+                // Co-Simulation
+                fmi3EnterStepMode(c: Inst) -> St => f3::unsupported_cs(c, name,
+                    "without Event Mode, fmi3ExitInitializationMode enters Step Mode");
+                fmi3GetOutputDerivatives(c: Inst, _vr: Vr, _nvr: usize, _orders: *const i32, _v: *mut f64,
+                    _nv: usize) -> St => f3::unsupported_cs(c, name, "maxOutputDerivativeOrder is 0");
+                fmi3DoStep(c: Inst, t: f64, h: f64, no_set_prior: Fmi3Boolean,
+                    event_handling_needed: *mut Fmi3Boolean, terminate_simulation: *mut Fmi3Boolean,
+                    early_return: *mut Fmi3Boolean, last_successful_time: *mut f64) -> St => f3::do_step;
+
+                // Scheduled Execution
+                fmi3ActivateModelPartition(c: Inst, _clock: Fmi3ValueReference, _time: f64) -> St
+                    => f3::unsupported(c, name, f3::NOT_SCHEDULED);
             }
         }
-    };
-}
-
-/// The get/set functions of the types the FMU has no variables of (used by `export_fmi3!`).
-#[doc(hidden)]
-#[macro_export]
-macro_rules! fmi3_no_such_type {
-    ($($name:ident: $ty:literal, $ptr:ty;)*) => {
-        $(
-            #[no_mangle]
-            pub unsafe extern "C" fn $name(c: $crate::c_types::Fmi3Instance, vr: *const $crate::c_types::Fmi3ValueReference, nvr: usize, _v: $ptr, _nv: usize) -> $crate::c_types::Fmi3Status {
-                $crate::fmi3::no_such_type::<M>(c, stringify!($name), $ty, vr, nvr)
-            }
-        )*
     };
 }

@@ -24,6 +24,7 @@ pub mod abi;
 pub mod blocks;
 pub mod c_types;
 pub mod core;
+mod exports;
 pub mod fmi2;
 pub mod fmi2_me;
 pub mod fmi3;
