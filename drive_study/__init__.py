@@ -4,7 +4,8 @@
     table2_cell("motor_fir_0.6", 0.6)          # one Table II cell through the FMUs, dB
 
 Modules: `fmu` (FMU access), `paper` (the paper's set-up, numbers and conclusions), `tables`
-(Tables I and II), `response` (admittance, NTF), `coupling`, `three_phase`, `plots`, `report`,
+(Tables I and II), `response` (admittance, NTF), `coupling`, `legs` (three modulator
+instances as an inverter's legs), `three_phase`, `pwm`, `plots`, `report`,
 `readme_table`, `ssp` (the SSP systems), `sweep` (design sweeps on Dask). `python -m
 drive_study` runs the whole study. Submodules load on first use, so that `ssp` and
 `readme_table` (standard library only) need no fmpy.

@@ -21,7 +21,8 @@ import time
 
 import numpy as np
 
-from .fmu import DIST, BlockPort, close, fmu_file, get_booleans, get_reals, open_fmu
+from .fmu import DIST, BlockPort, close, fmu_file, open_fmu
+from .legs import ThreeLegs
 from .paper import FREQUENCY, SKIP, snr_db
 from .tables import log
 from .three_phase import LOADS, PHASES, V_PEAK
@@ -91,13 +92,10 @@ def run_motor(load, h, levels_of_step=None):
     return i, tq
 
 
-def _legs(family, params, rate, n):
+def _legs(family, params, rate, h, n):
     model = "DeltaSigmaModulator" if family == "dsm" else "PwmModulator"
-    f = open_fmu(str(PATHS[model]))
     extra = {"fs": rate} if family == "dsm" else {"carrier_frequency": rate}
-    legs = [f.instantiate(f"leg_{k}", {**params, **extra}, samples_per_step=n) for k in "abc"]
-    ports = [(BlockPort(x, f, n, "v_ref_block"), BlockPort(x, f, n, "v_out_block")) for x in legs]
-    return f, legs, ports
+    return ThreeLegs(PATHS[model], {**params, **extra}, h, n)
 
 
 def run_cell(family, key, rate, load):
@@ -106,25 +104,11 @@ def run_cell(family, key, rate, load):
     h = step_of(family, rate)
     n_total, n = int(round(RUN_SECONDS / h)), int(round(STEP_SECONDS / h))
     u = commands(n_total, h)
-    f, legs, ports = _legs(family, params, rate, n)
-    col, out = np.empty(n), np.empty((n, 3))
-
-    def levels(k0, n_step):
-        for j, (leg, (v_ref, v_out)) in enumerate(zip(legs, ports)):
-            v_ref.set(np.ascontiguousarray(u[k0:k0 + n_step, j]))
-            leg.doStep(k0 * h, n_step * h)
-            v_out.get(col)
-            out[:, j] = col
-        return out
-
-    try:
-        i, tq = run_motor(load, h, levels)
-        rate_hz = get_reals(legs[0], f, "switching_rate")[0]
-        flag = "overload" if family == "dsm" else "overmodulation"
-        bad = any(get_booleans(x, f, flag)[0] for x in legs)
-    finally:
-        for x in legs:
-            close(x)
+    out = np.empty((n, 3))
+    with _legs(family, params, rate, h, n) as legs:
+        i, tq = run_motor(load, h, lambda k0, n_step: legs.step_block(k0 * h, u[k0:k0 + n_step], out))
+        rate_hz = legs.leg_a("switching_rate")[0]
+        bad = legs.any("overload" if family == "dsm" else "overmodulation")
     return {"i": i, "torque": tq, "h": h, "switching_rate": rate_hz, "overload": bad}
 
 

@@ -23,7 +23,8 @@ import time
 import numpy as np
 from fmpy.fmi2 import fmi2True
 
-from .fmu import DIST, BlockPort, Port, close, fmu_file, get_booleans, get_reals, open_fmu, set_parameters
+from .fmu import DIST, BlockPort, Port, close, fmu_file, open_fmu
+from .legs import ThreeLegs
 from .paper import FREQUENCY, SKIP, SLIPS, H, fundamental_basis, snr_db
 from .tables import log, predict
 
@@ -113,49 +114,13 @@ class _Motor:
         close(self.fmu)
 
 
-class _Legs:
-    """Three modulator instances, one per leg; with `n`, FMI 3.0 blocks of n ticks."""
+def _legs(params, block=None):
+    return ThreeLegs(PATHS["modulator"], params, H, block)
 
-    def __init__(self, params, n=None):
-        self.file = open_fmu(str(PATHS["modulator"]))
-        self.n = n
-        self.fmus = [self.file.instantiate(f"leg_{k}", params, samples_per_step=n) for k in "abc"]
-        if n is None:
-            self.ports = [(Port(f, self.file, "v_ref"), Port(f, self.file, "v_out"), f.fmi2DoStep) for f in self.fmus]
-        else:
-            self.blocks = [(BlockPort(f, self.file, n, "v_ref_block"), BlockPort(f, self.file, n, "v_out_block"))
-                           for f in self.fmus]
-            self.col = np.empty(n)
 
-    def step_block(self, t, u, out):
-        """One step of n ticks from t: u (n × 3) the commands; fills out (n × 3) with the levels."""
-        col = self.col
-        for k, (f, (v_ref, v_out)) in enumerate(zip(self.fmus, self.blocks)):
-            v_ref.set(np.ascontiguousarray(u[:, k]))
-            f.doStep(t, self.n * H)
-            v_out.get(col)
-            out[:, k] = col
-
-    def step(self, t, u):
-        out = [0.0, 0.0, 0.0]
-        for k, (v_ref, v_out, step_fn) in enumerate(self.ports):
-            v_ref.set(u[k])
-            step_fn(v_ref.c, t, H, fmi2True)
-            out[k] = v_out.get()
-        return out
-
-    def set_design_slip(self, s):
-        for f in self.fmus:
-            set_parameters(f, self.file, {"design_slip": s})
-
-    def summary(self):
-        rate, y_peak = get_reals(self.fmus[0], self.file, "switching_rate", "y_peak")
-        return {"switching_rate": rate, "y_peak": y_peak,
-                "overload": any(get_booleans(m, self.file, "overload")[0] for m in self.fmus)}
-
-    def close(self):
-        for f in self.fmus:
-            close(f)
+def _legs_status(legs):
+    rate, y_peak = legs.leg_a("switching_rate", "y_peak")
+    return {"switching_rate": rate, "y_peak": y_peak, "overload": legs.any("overload")}
 
 
 def reference_slip(load, block=None):
@@ -205,7 +170,7 @@ def legs_fundamental_gain(params, seconds=PROBE_SECONDS, block=None):
     """|V⁺ of the levels| / |V⁺ of the commands| of three modulators alone."""
     n = int(round(seconds / H))
     u = commands(n)
-    legs = _Legs(params, block)
+    legs = _legs(params, block)
     try:
         if block is None:
             v = np.array([legs.step(k * H, u[k]) for k in range(n)])
@@ -227,7 +192,7 @@ def run_drive(params, load_of_t, n, tracking=False, block=None):
     boundaries."""
     u = commands(n)
     gain = legs_fundamental_gain(params, block=block)
-    legs = _Legs(params, block)
+    legs = _legs(params, block)
     m = _Motor("driven", load_of_t(0), V_PEAK * gain, n=block)
     i, s, va, sd = np.empty(n), np.empty(n), np.empty(n), np.empty(n)
     levels = np.empty((block, 3)) if block else None
@@ -255,9 +220,9 @@ def run_drive(params, load_of_t, n, tracking=False, block=None):
                 if abs(filt - design) > TRACK_THRESHOLD:
                     t0 = time.perf_counter()
                     design = filt
-                    legs.set_design_slip(design)
+                    legs.set_parameters({"design_slip": design})
                     redesigns.append(((k + ticks) * H, design, time.perf_counter() - t0))
-        status = legs.summary()
+        status = _legs_status(legs)
     finally:
         legs.close()
         m.close()

@@ -7,13 +7,14 @@ import pytest
 
 from drive_study import fmu
 from drive_study import three_phase as tp
+from drive_study.legs import ThreeLegs
 from drive_study.paper import H, snr_db
 
 
 def test_three_phase_currents_sum_to_zero_with_a_floating_neutral(motor_fmu, modulator_fmu):
     """The nonlinear motor projects the legs with the power-invariant Clarke transform, so the
     zero sequence of the bitstreams (large: three binary legs) carries no current."""
-    legs = tp._Legs({"ntf_design": "motor_fir", "design_slip": 0.2})
+    legs = ThreeLegs(modulator_fmu, {"ntf_design": "motor_fir", "design_slip": 0.2}, H)
     f = fmu.open_fmu(motor_fmu)
     m = f.instantiate("m", {"model": "nonlinear", "start_voltage": tp.V_PEAK, "load_torque": 1.366})
     u = tp.commands(2000)
