@@ -221,7 +221,8 @@ fn write_model_exchange(s: &mut String, me: &Element) -> Result<(), String> {
             ("canBeInstantiatedOnlyOncePerProcess", Map::Keep),
             ("canGetAndSetFMUstate", Map::Rename("canGetAndSetFMUState")),
             ("canSerializeFMUstate", Map::Rename("canSerializeFMUState")),
-            ("providesDirectionalDerivative", Map::Drop(FALSE)),
+            // written below, as FMI 3.0's providesDirectionalDerivatives
+            ("providesDirectionalDerivative", Map::Drop(None)),
             (
                 "completedIntegratorStepNotNeeded",
                 Map::Drop(Some(&["true"])),
@@ -233,7 +234,9 @@ fn write_model_exchange(s: &mut String, me: &Element) -> Result<(), String> {
     for (k, v) in &me_attrs {
         write!(s, "\n    {k}=\"{}\"", escape(v)).unwrap();
     }
-    s.push_str("\n    needsCompletedIntegratorStep=\"false\"\n    providesDirectionalDerivatives=\"false\"/>\n");
+    s.push_str("\n    needsCompletedIntegratorStep=\"false\"");
+    write_derivative_capabilities(s, me);
+    s.push_str("/>\n");
     Ok(())
 }
 
@@ -249,7 +252,7 @@ fn write_co_simulation(s: &mut String, cs: &Element) -> Result<(), String> {
             ("canBeInstantiatedOnlyOncePerProcess", Map::Keep),
             ("canGetAndSetFMUstate", Map::Rename("canGetAndSetFMUState")),
             ("canSerializeFMUstate", Map::Rename("canSerializeFMUState")),
-            ("providesDirectionalDerivative", Map::Drop(FALSE)),
+            ("providesDirectionalDerivative", Map::Drop(None)),
             ("maxOutputDerivativeOrder", Map::Drop(Some(&["0"]))),
             ("canInterpolateInputs", Map::Drop(FALSE)),
             ("canRunAsynchronuously", Map::Drop(FALSE)),
@@ -261,8 +264,20 @@ fn write_co_simulation(s: &mut String, cs: &Element) -> Result<(), String> {
     for (k, v) in &cs_attrs {
         write!(s, "\n    {k}=\"{}\"", escape(v)).unwrap();
     }
-    s.push_str("\n    providesDirectionalDerivatives=\"false\"\n    maxOutputDerivativeOrder=\"0\"\n    hasEventMode=\"false\"\n    providesIntermediateUpdate=\"false\"\n    mightReturnEarlyFromDoStep=\"false\"/>\n");
+    write_derivative_capabilities(s, cs);
+    s.push_str("\n    maxOutputDerivativeOrder=\"0\"\n    hasEventMode=\"false\"\n    providesIntermediateUpdate=\"false\"\n    mightReturnEarlyFromDoStep=\"false\"/>\n");
     Ok(())
+}
+
+/// FMI 2.0's `providesDirectionalDerivative` (checked by [`crate::parse`]) as FMI 3.0's
+/// `providesDirectionalDerivatives`, and with it `providesAdjointDerivatives`: the layer
+/// answers both from the model's Jacobian entries.
+fn write_derivative_capabilities(s: &mut String, interface: &Element) {
+    let provides = interface.attr("providesDirectionalDerivative") == Some("true");
+    write!(s, "\n    providesDirectionalDerivatives=\"{provides}\"").unwrap();
+    if provides {
+        s.push_str("\n    providesAdjointDerivatives=\"true\"");
+    }
 }
 
 /// UnitDefinitions, plus the second for `time` if the source has none.
@@ -693,6 +708,45 @@ mod tests {
 
     fn source(name: &str) -> String {
         crate::source_xml(name)
+    }
+
+    #[test]
+    fn directional_derivatives_are_declared_from_the_one_attribute() {
+        let motor = source("InductionMotor");
+        let off = model_description(&motor).unwrap();
+        assert_eq!(
+            off.matches("providesDirectionalDerivatives=\"false\"")
+                .count(),
+            2
+        );
+        assert!(!off.contains("providesAdjointDerivatives"));
+        let on = motor.replace(
+            "providesDirectionalDerivative=\"false\"",
+            "providesDirectionalDerivative=\"true\"",
+        );
+        let md = model_description(&on).unwrap();
+        // ModelExchange and CoSimulation: the directional and the adjoint derivatives.
+        assert_eq!(
+            md.matches("providesDirectionalDerivatives=\"true\"")
+                .count(),
+            2
+        );
+        assert_eq!(md.matches("providesAdjointDerivatives=\"true\"").count(), 2);
+        assert!(crate::generate_rust(&crate::parse(&on).unwrap(), &on)
+            .contains("pub const PROVIDES_DIRECTIONAL_DERIVATIVE: bool = true;"));
+        let one_side = motor.replacen(
+            "providesDirectionalDerivative=\"false\"",
+            "providesDirectionalDerivative=\"true\"",
+            1,
+        );
+        assert!(crate::parse(&one_side)
+            .unwrap_err()
+            .contains("differs between CoSimulation and ModelExchange"));
+        let bad = motor.replace(
+            "providesDirectionalDerivative=\"false\"",
+            "providesDirectionalDerivative=\"yes\"",
+        );
+        assert!(crate::parse(&bad).unwrap_err().contains("true or false"));
     }
 
     #[test]

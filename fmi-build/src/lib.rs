@@ -104,6 +104,9 @@ pub struct ModelDescription {
     /// 1-based indices listed in ModelStructure/Derivatives: the state derivatives, in the
     /// order of the continuous-state vector.
     pub derivatives: Vec<usize>,
+    /// `providesDirectionalDerivative` of `<CoSimulation>` (and `<ModelExchange>`, which must
+    /// agree: one binary): the model implements the Jacobian hook.
+    pub provides_directional_derivative: bool,
 }
 
 /// The source XML without the FMI-3-only [`FMI3_TOOL`] (and without `VendorAnnotations` if
@@ -400,6 +403,7 @@ pub fn parse(xml: &str) -> Result<ModelDescription, String> {
     md.outputs = indices("Outputs")?;
     md.initial_unknowns = indices("InitialUnknowns")?;
     md.derivatives = indices("Derivatives")?;
+    md.provides_directional_derivative = provides_directional_derivative(&root)?;
     if let Some(me) = root.child("ModelExchange") {
         md.model_exchange = true;
         if me.attr("modelIdentifier") != Some(md.model_identifier.as_str()) {
@@ -412,6 +416,29 @@ pub fn parse(xml: &str) -> Result<ModelDescription, String> {
     check(&md)?;
     check_fmi3(&md)?;
     Ok(md)
+}
+
+/// `providesDirectionalDerivative` (`false` if absent), the same on both interfaces.
+fn provides_directional_derivative(root: &dom::Element) -> Result<bool, String> {
+    const A: &str = "providesDirectionalDerivative";
+    let mut value = None;
+    for interface in ["CoSimulation", "ModelExchange"] {
+        let Some(e) = root.child(interface) else {
+            continue;
+        };
+        let v = match e.attr(A) {
+            None | Some("false") => false,
+            Some("true") => true,
+            Some(other) => return Err(format!("{interface}/@{A} = {other:?}: true or false")),
+        };
+        if value.is_some_and(|first| first != v) {
+            return Err(format!(
+                "{A} differs between CoSimulation and ModelExchange"
+            ));
+        }
+        value = Some(v);
+    }
+    Ok(value.unwrap_or(false))
 }
 
 /// The checks that make the XML and the code agree and keep fmpy's validator quiet.
@@ -823,10 +850,17 @@ pub fn generate_rust(md: &ModelDescription, xml: &str) -> String {
     s
 }
 
-/// `MODEL_EXCHANGE` and `CONTINUOUS_STATES`: the state vector in ModelStructure/Derivatives
-/// order, each state with its derivative and nominal value (1 unless stated).
+/// `MODEL_EXCHANGE`, `PROVIDES_DIRECTIONAL_DERIVATIVE` and `CONTINUOUS_STATES`: the state
+/// vector in ModelStructure/Derivatives order, each state with its derivative and nominal
+/// value (1 unless stated).
 fn write_continuous_states(s: &mut String, md: &ModelDescription) {
     writeln!(s, "pub const MODEL_EXCHANGE: bool = {};", md.model_exchange).unwrap();
+    writeln!(
+        s,
+        "pub const PROVIDES_DIRECTIONAL_DERIVATIVE: bool = {};",
+        md.provides_directional_derivative
+    )
+    .unwrap();
     writeln!(
         s,
         "pub const CONTINUOUS_STATES: &[fmi_export::ContinuousState] = &["

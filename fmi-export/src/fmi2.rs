@@ -641,6 +641,39 @@ pub unsafe fn get_boolean_status<M: CoSimModel>(
     }
 }
 
+/// `fmi2GetDirectionalDerivative`: J·dvKnown into dvUnknown (nUnknown and nKnown elements).
+///
+/// # Safety
+/// FMI calling convention: arrays of the given lengths.
+pub unsafe fn get_directional_derivative<M: CoSimModel>(
+    c: Fmi2Component,
+    unknowns: *const Fmi2ValueReference,
+    n_unknowns: usize,
+    knowns: *const Fmi2ValueReference,
+    n_knowns: usize,
+    seed: *const Fmi2Real,
+    sensitivity: *mut Fmi2Real,
+) -> Fmi2Status {
+    let op = Op::GetDirectionalDerivative;
+    // SAFETY: FMI calling convention: arrays of the given lengths.
+    unsafe {
+        with::<M>(c, "fmi2GetDirectionalDerivative", |inst| {
+            match (
+                slice(unknowns, n_unknowns),
+                slice(knowns, n_knowns),
+                slice(seed, n_knowns),
+                slice_mut(sensitivity, n_unknowns),
+            ) {
+                (Some(u), Some(k), Some(s), Some(o)) => inst.get_directional_derivative(u, k, s, o),
+                (None, ..) => inst.partials_null_array(op, "vUnknown_ref"),
+                (_, None, ..) => inst.partials_null_array(op, "vKnown_ref"),
+                (_, _, None, _) => inst.partials_null_array(op, "dvKnown"),
+                (.., None) => inst.partials_null_array(op, "dvUnknown"),
+            }
+        })
+    }
+}
+
 /// Exports the complete FMI 2.0 co-simulation C ABI for a model type. Invoke once, in the
 /// crate that builds the FMU's `cdylib`. Every function has the type of the header's
 /// `fmi2…TYPE` (its parameters in the aliases of [`crate::c_types`]); the module is public
@@ -700,9 +733,9 @@ macro_rules! export_fmi2 {
                 fmi2DeSerializeFMUstate(c: Fmi2Component, bytes: *const Fmi2Byte, size: usize, s: *mut Fmi2FMUstate)
                     -> Fmi2Status => f2::deserialize_fmu_state;
 
-                fmi2GetDirectionalDerivative(c: Fmi2Component, _unknown: Vr, _nu: usize, _known: Vr, _nk: usize,
-                    _dv_known: *const Fmi2Real, _dv_unknown: *mut Fmi2Real) -> Fmi2Status
-                    => f2::unsupported(c, name, "providesDirectionalDerivative is false");
+                fmi2GetDirectionalDerivative(c: Fmi2Component, unknowns: Vr, n_unknowns: usize, knowns: Vr,
+                    n_knowns: usize, seed: *const Fmi2Real, sensitivity: *mut Fmi2Real) -> Fmi2Status
+                    => f2::get_directional_derivative;
 
                 // Co-Simulation
                 fmi2SetRealInputDerivatives(c: Fmi2Component, _vr: Vr, _n: usize, _order: *const Fmi2Integer,

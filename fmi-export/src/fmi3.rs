@@ -737,6 +737,118 @@ pub unsafe fn unsupported_cs<M: CoSimModel>(
     }
 }
 
+/// `fmi3GetDirectionalDerivative` (`adjoint` false: sensitivity = J·seed) and
+/// `fmi3GetAdjointDerivative` (`adjoint` true: sensitivity = Jᵀ·seed).
+///
+/// # Safety
+/// FMI calling convention: arrays of the given lengths.
+#[allow(clippy::too_many_arguments)]
+unsafe fn partial_derivatives<M: CoSimModel>(
+    adjoint: bool,
+    c: Fmi3Instance,
+    unknowns: *const Fmi3ValueReference,
+    n_unknowns: usize,
+    knowns: *const Fmi3ValueReference,
+    n_knowns: usize,
+    seed: *const Fmi3Float64,
+    n_seed: usize,
+    sensitivity: *mut Fmi3Float64,
+    n_sensitivity: usize,
+) -> Fmi3Status {
+    let op = match adjoint {
+        false => Op::GetDirectionalDerivative,
+        true => Op::GetAdjointDerivative,
+    };
+    // SAFETY: FMI calling convention: arrays of the given lengths.
+    unsafe {
+        with::<M>(
+            c,
+            crate::core::machine::function_name(V, op),
+            |inst| match (
+                slice(unknowns, n_unknowns),
+                slice(knowns, n_knowns),
+                slice(seed, n_seed),
+                slice_mut(sensitivity, n_sensitivity),
+            ) {
+                (Some(u), Some(k), Some(s), Some(o)) if adjoint => {
+                    inst.get_adjoint_derivative(u, k, s, o)
+                }
+                (Some(u), Some(k), Some(s), Some(o)) => inst.get_directional_derivative(u, k, s, o),
+                (None, ..) => inst.partials_null_array(op, "unknowns"),
+                (_, None, ..) => inst.partials_null_array(op, "knowns"),
+                (_, _, None, _) => inst.partials_null_array(op, "seed"),
+                (.., None) => inst.partials_null_array(op, "sensitivity"),
+            },
+        )
+    }
+}
+
+/// `fmi3GetDirectionalDerivative`.
+///
+/// # Safety
+/// FMI calling convention: arrays of the given lengths.
+#[allow(clippy::too_many_arguments)]
+pub unsafe fn get_directional_derivative<M: CoSimModel>(
+    c: Fmi3Instance,
+    unknowns: *const Fmi3ValueReference,
+    n_unknowns: usize,
+    knowns: *const Fmi3ValueReference,
+    n_knowns: usize,
+    seed: *const Fmi3Float64,
+    n_seed: usize,
+    sensitivity: *mut Fmi3Float64,
+    n_sensitivity: usize,
+) -> Fmi3Status {
+    // SAFETY: as documented.
+    unsafe {
+        partial_derivatives::<M>(
+            false,
+            c,
+            unknowns,
+            n_unknowns,
+            knowns,
+            n_knowns,
+            seed,
+            n_seed,
+            sensitivity,
+            n_sensitivity,
+        )
+    }
+}
+
+/// `fmi3GetAdjointDerivative`.
+///
+/// # Safety
+/// FMI calling convention: arrays of the given lengths.
+#[allow(clippy::too_many_arguments)]
+pub unsafe fn get_adjoint_derivative<M: CoSimModel>(
+    c: Fmi3Instance,
+    unknowns: *const Fmi3ValueReference,
+    n_unknowns: usize,
+    knowns: *const Fmi3ValueReference,
+    n_knowns: usize,
+    seed: *const Fmi3Float64,
+    n_seed: usize,
+    sensitivity: *mut Fmi3Float64,
+    n_sensitivity: usize,
+) -> Fmi3Status {
+    // SAFETY: as documented.
+    unsafe {
+        partial_derivatives::<M>(
+            true,
+            c,
+            unknowns,
+            n_unknowns,
+            knowns,
+            n_knowns,
+            seed,
+            n_seed,
+            sensitivity,
+            n_sensitivity,
+        )
+    }
+}
+
 /// Why the functions of other interfaces and capabilities are refused.
 pub const NOT_SCHEDULED: &str = "a Scheduled Execution function; this FMU is Co-Simulation only";
 pub const NO_EVENT_MODE: &str = "hasEventMode is false";
@@ -866,14 +978,12 @@ macro_rules! export_fmi3 {
                     => f3::deserialize_fmu_state;
 
                 // Derivatives
-                fmi3GetDirectionalDerivative(c: Inst, _unknowns: Vr, _n_unknowns: usize, _knowns: Vr,
-                    _n_knowns: usize, _seed: *const f64, _n_seed: usize, _sensitivity: *mut f64,
-                    _n_sensitivity: usize) -> St
-                    => f3::unsupported(c, name, "providesDirectionalDerivatives is false");
-                fmi3GetAdjointDerivative(c: Inst, _unknowns: Vr, _n_unknowns: usize, _knowns: Vr,
-                    _n_knowns: usize, _seed: *const f64, _n_seed: usize, _sensitivity: *mut f64,
-                    _n_sensitivity: usize) -> St
-                    => f3::unsupported(c, name, "providesAdjointDerivatives is false");
+                fmi3GetDirectionalDerivative(c: Inst, unknowns: Vr, n_unknowns: usize, knowns: Vr,
+                    n_knowns: usize, seed: *const f64, n_seed: usize, sensitivity: *mut f64,
+                    n_sensitivity: usize) -> St => f3::get_directional_derivative;
+                fmi3GetAdjointDerivative(c: Inst, unknowns: Vr, n_unknowns: usize, knowns: Vr,
+                    n_knowns: usize, seed: *const f64, n_seed: usize, sensitivity: *mut f64,
+                    n_sensitivity: usize) -> St => f3::get_adjoint_derivative;
 
                 // Configuration Mode
                 fmi3EnterConfigurationMode(c: Inst) -> St => f3::enter_configuration_mode;

@@ -260,6 +260,10 @@ pub trait CoSimModel: Sized + 'static {
     const MODEL_EXCHANGE: bool = false;
     /// Model Exchange: the state vector, in the description's ModelStructure/Derivatives order.
     const CONTINUOUS_STATES: &'static [ContinuousState] = &[];
+    /// The description's `providesDirectionalDerivative`: the model implements
+    /// [`CoSimModel::partial_derivative`], and the layer answers the directional (and, in FMI
+    /// 3.0, the adjoint) derivative functions from it; otherwise they are refused.
+    const PROVIDES_DIRECTIONAL_DERIVATIVE: bool = false;
 
     /// A model before start values are applied.
     fn new() -> Self;
@@ -275,6 +279,14 @@ pub trait CoSimModel: Sized + 'static {
     /// outputs that depend on time follow. On `Err` the model is left as it was.
     fn set_time(&mut self, _ctx: &Context, _t: f64) -> Result<(), String> {
         Ok(())
+    }
+
+    /// ∂`unknown`/∂`known` at the present time, state and inputs: `unknown` a Real output
+    /// (or, in Model Exchange, a state derivative), `known` a Real input (or a continuous
+    /// state), as the layer has checked. Only asked of a model with
+    /// [`CoSimModel::PROVIDES_DIRECTIONAL_DERIVATIVE`].
+    fn partial_derivative(&self, _unknown: u32, _known: u32) -> f64 {
+        0.0
     }
 
     /// The storage of the block ports, `BlockPorts::new(Self::BLOCKS.ports)` held by the
@@ -345,10 +357,6 @@ pub fn num(x: f64) -> String {
     }
 }
 
-/// Exports the FMI 2.0 and the FMI 3.0 co-simulation C ABI for a model type, from one
-/// `cdylib`. Invoke once, in the crate that builds the FMU's shared library, behind a cargo
-/// feature (the FMU crates' `fmi-exports`): an rlib carrying the `#[no_mangle]` functions
-/// would give any binary that links two FMU crates each symbol twice.
 /// The model-description constants of [`CoSimModel`] from a crate's generated table module
 /// (`fmi_build::generate_rust`): `impl CoSimModel for M { fmi_export::model_description!(md); … }`.
 #[macro_export]
@@ -362,9 +370,14 @@ macro_rules! model_description {
         const INSTANTIATION_TOKEN: &'static str = $md::INSTANTIATION_TOKEN;
         const MODEL_EXCHANGE: bool = $md::MODEL_EXCHANGE;
         const CONTINUOUS_STATES: &'static [$crate::ContinuousState] = $md::CONTINUOUS_STATES;
+        const PROVIDES_DIRECTIONAL_DERIVATIVE: bool = $md::PROVIDES_DIRECTIONAL_DERIVATIVE;
     };
 }
 
+/// Exports the FMI 2.0 and the FMI 3.0 co-simulation C ABI for a model type, from one
+/// `cdylib`. Invoke once, in the crate that builds the FMU's shared library, behind a cargo
+/// feature (the FMU crates' `fmi-exports`): an rlib carrying the `#[no_mangle]` functions
+/// would give any binary that links two FMU crates each symbol twice.
 #[macro_export]
 macro_rules! export_fmi {
     ($model:ty) => {

@@ -189,6 +189,10 @@ pub enum Op {
     GetNominals,
     /// FMI 3.0 only: `fmi3GetNumberOfContinuousStates`, `fmi3GetNumberOfEventIndicators`.
     GetNumberOf,
+    /// Partial derivatives, for the models that provide them (`providesDirectionalDerivative`).
+    GetDirectionalDerivative,
+    /// FMI 3.0 only.
+    GetAdjointDerivative,
 }
 
 use Phase::*;
@@ -255,6 +259,15 @@ const fn allowed_model_exchange(version: FmiVersion, op: Op) -> Phases {
         (Fmi3, Op::GetDerivatives | Op::GetNominals) => ME_READABLE,
         (Fmi2, Op::GetNumberOf) => Phases::NONE,
         (Fmi3, Op::GetNumberOf) => Phases::ALL,
+        // As the getters (the Reference FMUs' masks).
+        (Fmi2, Op::GetDirectionalDerivative) => Phases::of(&[
+            InitializationMode,
+            EventMode,
+            ContinuousTimeMode,
+            Terminated,
+            Error,
+        ]),
+        (Fmi3, Op::GetDirectionalDerivative | Op::GetAdjointDerivative) => ME_READABLE,
         _ => allowed_co_simulation(version, op),
     }
 }
@@ -295,6 +308,12 @@ const fn allowed_co_simulation(version: FmiVersion, op: Op) -> Phases {
         // FMI 3.0 §2.4.7.3: a fixed structural parameter in Configuration Mode; also in
         // Instantiated, for masters that never enter Configuration Mode.
         (FmiVersion::Fmi3, Op::SetUInt64) => Phases::of(&[Instantiated, ConfigurationMode]),
+        // FMI 2.0 as fmi2GetReal; FMI 3.0 Initialization Mode, Step Mode and Terminated.
+        (FmiVersion::Fmi2, Op::GetDirectionalDerivative) => READABLE_FMI2,
+        (FmiVersion::Fmi2, Op::GetAdjointDerivative) => Phases::NONE,
+        (FmiVersion::Fmi3, Op::GetDirectionalDerivative | Op::GetAdjointDerivative) => {
+            Phases::of(&[InitializationMode, StepComplete, Terminated, Error])
+        }
         (
             _,
             Op::EnterEventMode
@@ -410,11 +429,15 @@ pub fn function_name(version: FmiVersion, op: Op) -> &'static str {
         (Fmi3, Op::GetNominals) => "fmi3GetNominalsOfContinuousStates",
         (Fmi2, Op::GetNumberOf) => "(no FMI 2.0 fmi2GetNumberOf*)",
         (Fmi3, Op::GetNumberOf) => "fmi3GetNumberOfContinuousStates",
+        (Fmi2, Op::GetDirectionalDerivative) => "fmi2GetDirectionalDerivative",
+        (Fmi3, Op::GetDirectionalDerivative) => "fmi3GetDirectionalDerivative",
+        (Fmi2, Op::GetAdjointDerivative) => "(no FMI 2.0 adjoint derivatives)",
+        (Fmi3, Op::GetAdjointDerivative) => "fmi3GetAdjointDerivative",
     }
 }
 
 /// Every operation, for tables and tests.
-pub const OPS: [Op; 43] = [
+pub const OPS: [Op; 45] = [
     Op::Instantiate,
     Op::FreeInstance,
     Op::SetDebugLogging,
@@ -458,6 +481,8 @@ pub const OPS: [Op; 43] = [
     Op::GetContinuousStates,
     Op::GetNominals,
     Op::GetNumberOf,
+    Op::GetDirectionalDerivative,
+    Op::GetAdjointDerivative,
 ];
 
 /// The FMI 3.0 name of an FMI 2.0 identifier that a text (a variable's description, a log
@@ -480,7 +505,12 @@ pub fn fmi3_name_of(fmi2: &str) -> Option<&'static str> {
         return Some(n);
     }
     OPS.iter()
-        .filter(|op| !matches!(op, Op::GetStatus(_) | Op::GetNumberOf))
+        .filter(|op| {
+            !matches!(
+                op,
+                Op::GetStatus(_) | Op::GetNumberOf | Op::GetAdjointDerivative
+            )
+        })
         .find(|op| function_name(FmiVersion::Fmi2, **op) == fmi2)
         .map(|op| function_name(FmiVersion::Fmi3, *op))
 }
@@ -533,7 +563,16 @@ mod tests {
                 Op::EnterConfigurationMode
                 | Op::ExitConfigurationMode
                 | Op::GetUInt64
-                | Op::SetUInt64 => assert_eq!(a, Phases::NONE, "{op:?}"),
+                | Op::SetUInt64
+                | Op::GetAdjointDerivative => assert_eq!(a, Phases::NONE, "{op:?}"),
+                // FMI 3.0 has no StepFailed for it.
+                Op::GetDirectionalDerivative => {
+                    assert!(a.contains(StepFailed) && !b.contains(StepFailed));
+                    assert!(Phase::ALL
+                        .iter()
+                        .filter(|p| **p != StepFailed)
+                        .all(|p| a.contains(*p) == b.contains(*p)));
+                }
                 Op::Get(_) => {
                     assert!(!a.contains(Instantiated) && b.contains(Instantiated));
                     assert!(Phase::ALL

@@ -5,12 +5,14 @@
 //! - [`instance`]: one instance (state machine transitions, variable rules, start values,
 //!   calculate/tune/step, FMU state as bytes);
 //! - [`model_exchange`]: the Model Exchange calls of an instance (time, states, modes);
+//! - [`derivatives`]: directional and adjoint derivatives from the model's Jacobian entries;
 //! - [`logger`]: categories and `SetDebugLogging`; the adapter supplies the sink;
 //! - [`state`]: the versioned, checksummed FMU state envelope.
 //!
 //! Its unit tests (`tests.rs`) drive a small model through every operation in every phase of
 //! both versions without building a shared library.
 
+pub mod derivatives;
 pub mod instance;
 pub mod logger;
 pub mod machine;

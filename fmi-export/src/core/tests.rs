@@ -142,12 +142,18 @@ impl CoSimModel for Model {
     const LOG_CATEGORIES: &'static [&'static str] =
         &["logStatusWarning", "logStatusError", "logInfo", "logCalls"];
     const BLOCKS: Blocks = BLOCKS;
+    const PROVIDES_DIRECTIONAL_DERIVATIVE: bool = true;
 
     fn new() -> Self {
         Model {
             blocks: BlockPorts::new(BLOCKS.ports),
             ..Model::default()
         }
+    }
+    /// y integrates g·u: no direct feedthrough, ∂y/∂u = 0 (the ME model's Jacobian is the
+    /// one with entries; here the state table is what is tested).
+    fn partial_derivative(&self, _unknown: u32, _known: u32) -> f64 {
+        0.0
     }
     fn blocks(&self) -> Option<&BlockPorts> {
         Some(&self.blocks)
@@ -390,6 +396,14 @@ fn standard_allows(version: FmiVersion, op: Op, phase: Phase) -> bool {
         (FmiVersion::Fmi3, Op::ExitConfigurationMode) => phase == ConfigurationMode,
         (FmiVersion::Fmi3, Op::GetUInt64) => true,
         (FmiVersion::Fmi3, Op::SetUInt64) => matches!(phase, Instantiated | ConfigurationMode),
+        // FMI 2.0 as fmi2GetReal; FMI 3.0 Initialization Mode, Step Mode, Terminated.
+        (FmiVersion::Fmi2, Op::GetDirectionalDerivative) => {
+            !matches!(phase, Instantiated | ConfigurationMode)
+        }
+        (FmiVersion::Fmi2, Op::GetAdjointDerivative) => false,
+        (FmiVersion::Fmi3, Op::GetDirectionalDerivative | Op::GetAdjointDerivative) => {
+            matches!(fmi3_phase, InitializationMode | StepComplete | Terminated)
+        }
         // Model Exchange only
         (
             _,
@@ -465,6 +479,10 @@ fn perform(inst: &mut Instance<Model>, op: Op) -> Option<Status> {
         Op::ExitConfigurationMode => inst.exit_configuration_mode(),
         Op::GetUInt64 => inst.get_uint64(&[SPS], &mut [0]),
         Op::SetUInt64 => inst.set_uint64(&[SPS], &[1]),
+        Op::GetDirectionalDerivative => {
+            inst.get_directional_derivative(&[Y], &[U], &[1.0], &mut [0.0])
+        }
+        Op::GetAdjointDerivative => inst.get_adjoint_derivative(&[Y], &[U], &[1.0], &mut [0.0]),
         // Model Exchange only: refused with their own message (see model_exchange tests)
         Op::EnterEventMode
         | Op::NewDiscreteStates

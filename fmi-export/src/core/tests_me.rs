@@ -74,6 +74,7 @@ impl CoSimModel for MeModel {
     const LOG_CATEGORIES: &'static [&'static str] =
         &["logStatusWarning", "logStatusError", "logInfo", "logCalls"];
     const MODEL_EXCHANGE: bool = true;
+    const PROVIDES_DIRECTIONAL_DERIVATIVE: bool = true;
     const CONTINUOUS_STATES: &'static [ContinuousState] = &[
         ContinuousState {
             state: X0,
@@ -100,6 +101,14 @@ impl CoSimModel for MeModel {
     fn derivatives(&self, dx: &mut [f64]) {
         dx[0] = self.g * self.u - self.p * self.x[0];
         dx[1] = self.x[0];
+    }
+    fn partial_derivative(&self, unknown: u32, known: u32) -> f64 {
+        match (unknown, known) {
+            (DX0, U) => self.g,
+            (DX0, X0) => -self.p,
+            (DX1, X0) | (X0, X0) | (X1, X1) | (Y, X1) => 1.0,
+            _ => 0.0,
+        }
     }
     fn set_time(&mut self, _ctx: &Context, t: f64) -> Result<(), String> {
         self.t = t;
@@ -303,6 +312,10 @@ fn standard_allows(version: FmiVersion, op: Op, phase: Phase) -> bool {
         (Fmi3, Op::GetNominals) => readable,
         (Fmi2, Op::GetNumberOf) => false,
         (Fmi3, Op::GetNumberOf) => true,
+        // As the getters of each version (the Reference FMUs' masks).
+        (Fmi2, Op::GetDirectionalDerivative) => readable || phase == Error,
+        (Fmi2, Op::GetAdjointDerivative) => false,
+        (Fmi3, Op::GetDirectionalDerivative | Op::GetAdjointDerivative) => readable,
     }
 }
 
@@ -390,6 +403,10 @@ fn perform(inst: &mut Instance<MeModel>, op: Op) -> Option<Status> {
             }
             s
         }
+        Op::GetDirectionalDerivative => {
+            inst.get_directional_derivative(&[DX0], &[X0], &[1.0], &mut [0.0])
+        }
+        Op::GetAdjointDerivative => inst.get_adjoint_derivative(&[DX0], &[X0], &[1.0], &mut [0.0]),
         Op::GetNumberOf => match inst.get_number_of(inst.fname(op)) {
             Ok(n) => {
                 assert_eq!(n, (2, 0));
@@ -495,6 +512,7 @@ fn every_operation_in_every_me_phase_of_both_versions() {
                                     | Op::GetUInt64
                                     | Op::SetUInt64
                                     | Op::GetNumberOf
+                                    | Op::GetAdjointDerivative
                             )
                     );
                     if !no_such {
@@ -740,5 +758,145 @@ fn me_calls_in_a_cs_instance_are_refused_as_the_other_interfaces() {
                 )
             );
         }
+    }
+}
+
+/// The Jacobian of x0' = g·u − p·x0, x1' = x0, y = x1 + t at p = 1, g = 2: rows der(x0),
+/// der(x1), y; columns x0, x1, u.
+const JACOBIAN: [[f64; 3]; 3] = [[-1.0, 0.0, 2.0], [1.0, 0.0, 0.0], [0.0, 1.0, 0.0]];
+const UNKNOWNS: [u32; 3] = [DX0, DX1, Y];
+const KNOWNS: [u32; 3] = [X0, X1, U];
+
+#[test]
+fn directional_and_adjoint_derivatives_are_the_jacobian_and_its_transpose() {
+    for version in VERSIONS {
+        let (mut inst, _) = me(version);
+        drive(&mut inst, Phase::ContinuousTimeMode);
+        let seed = [0.5, -1.0, 2.0];
+        let mut out = [0.0; 3];
+        assert_eq!(
+            inst.get_directional_derivative(&UNKNOWNS, &KNOWNS, &seed, &mut out),
+            Status::Ok
+        );
+        let j_seed: Vec<f64> = JACOBIAN
+            .iter()
+            .map(|row| row.iter().zip(seed).map(|(a, b)| a * b).sum())
+            .collect();
+        assert_eq!(out.to_vec(), j_seed, "{version:?}");
+        // A subset in another order: ∂der(x0)/∂u alone.
+        let mut one = [0.0];
+        assert_eq!(
+            inst.get_directional_derivative(&[DX0], &[U], &[1.0], &mut one),
+            Status::Ok
+        );
+        assert_eq!(one, [2.0]);
+        if version == FmiVersion::Fmi3 {
+            assert_eq!(
+                inst.get_adjoint_derivative(&UNKNOWNS, &KNOWNS, &seed, &mut out),
+                Status::Ok
+            );
+            let jt_seed: Vec<f64> = (0..3)
+                .map(|k| (0..3).map(|u| JACOBIAN[u][k] * seed[u]).sum())
+                .collect();
+            assert_eq!(out.to_vec(), jt_seed);
+        }
+    }
+}
+
+#[test]
+fn the_jacobian_is_the_derivatives_difference_quotient() {
+    // The model is linear: a difference quotient of fmi*GetDerivatives and y along each
+    // known is the Jacobian's column up to rounding.
+    let (mut inst, _) = me(FmiVersion::Fmi3);
+    drive(&mut inst, Phase::ContinuousTimeMode);
+    let read = |inst: &mut Instance<MeModel>| {
+        let (mut dx, mut y) = ([0.0; 2], [0.0]);
+        assert_eq!(inst.get_derivatives(&mut dx), Status::Ok);
+        assert_eq!(inst.get_real(&[Y], &mut y), Status::Ok);
+        [dx[0], dx[1], y[0]]
+    };
+    let (x, u0) = (inst.model.x, inst.model.u);
+    let f0 = read(&mut inst);
+    for (k, known) in KNOWNS.iter().enumerate() {
+        let d = 1e-3;
+        match *known {
+            U => assert_eq!(inst.set_real(&[U], &[u0 + d]), Status::Ok),
+            _ => {
+                let mut xk = x;
+                xk[k] += d;
+                assert_eq!(inst.set_continuous_states(&xk), Status::Ok);
+            }
+        }
+        let f1 = read(&mut inst);
+        for u in 0..3 {
+            let quotient = (f1[u] - f0[u]) / d;
+            assert!(
+                (quotient - JACOBIAN[u][k]).abs() < 1e-9,
+                "{u} {k}: {quotient}"
+            );
+        }
+        assert_eq!(inst.set_real(&[U], &[u0]), Status::Ok);
+        assert_eq!(inst.set_continuous_states(&x), Status::Ok);
+    }
+}
+
+/// Unknowns, knowns, seed, the message.
+type Case<'a> = (&'a [u32], &'a [u32], &'a [f64], String);
+
+#[test]
+fn partials_refuse_bad_references_lengths_and_seeds_naming_them() {
+    for version in VERSIONS {
+        let (mut inst, log) = me(version);
+        drive(&mut inst, Phase::ContinuousTimeMode);
+        let f = inst.fname(Op::GetDirectionalDerivative);
+        let real = super::machine::type_name(version, VarType::Real);
+        let mut out = [0.0];
+        let cases: [Case; 5] = [
+            (&[U], &[X0], &[1.0], format!("{f}: value reference {U} (u): an unknown must be a {real} output or a state derivative")),
+            (&[DX0], &[Y], &[1.0], format!("{f}: value reference {Y} (y): a known must be a {real} input or a continuous state")),
+            (&[DX0], &[99], &[1.0], format!("{f}: value reference 99 (unknown value reference): a known must be a {real} input or a continuous state")),
+            (&[DX0, DX1], &[X0], &[1.0], format!("{f}: 2 unknowns and 1 knowns take 1 seed values and give 2 sensitivities, not 1 and 1")),
+            (&[DX0], &[X0], &[f64::NAN], format!("{f}: seed[0] is NaN")),
+        ];
+        for (unknowns, knowns, seed, message) in cases {
+            let before = inst.save_state();
+            let n0 = log.borrow().len();
+            assert_eq!(
+                inst.get_directional_derivative(unknowns, knowns, seed, &mut out),
+                Status::Error
+            );
+            assert_eq!(
+                log.borrow()[n0..]
+                    .iter()
+                    .map(|e| e.2.clone())
+                    .collect::<Vec<_>>(),
+                [message]
+            );
+            assert_eq!(inst.save_state(), before);
+        }
+    }
+}
+
+#[test]
+fn a_cs_instance_takes_outputs_and_inputs_only() {
+    for version in VERSIONS {
+        let (mut cs, log) = instance(version, Interface::CoSimulation);
+        assert_eq!(enter(&mut cs), Status::Ok);
+        assert_eq!(cs.exit_initialization_mode(), Status::Ok);
+        let mut out = [0.0];
+        assert_eq!(
+            cs.get_directional_derivative(&[Y], &[U], &[1.0], &mut out),
+            Status::Ok
+        );
+        assert_eq!(
+            cs.get_directional_derivative(&[DX0], &[U], &[1.0], &mut out),
+            Status::Error
+        );
+        let last = log.borrow().last().unwrap().2.clone();
+        assert!(
+            last.ends_with("an unknown must be a Float64 output")
+                || last.ends_with("an unknown must be a Real output"),
+            "{last}"
+        );
     }
 }
