@@ -50,6 +50,23 @@ pub struct LogEntry {
 
 pub type Log = Arc<Mutex<Vec<LogEntry>>>;
 
+/// True if some logged message contains `needle` with the given status.
+pub fn logged(log: &Log, status: i32, needle: &str) -> bool {
+    log.lock()
+        .unwrap()
+        .iter()
+        .any(|e| e.status == status && e.message.contains(needle))
+}
+
+/// Every logged message as "[status category] message", for an assertion's text.
+pub fn messages(log: &Log) -> Vec<String> {
+    log.lock()
+        .unwrap()
+        .iter()
+        .map(|e| format!("[{} {}] {}", e.status, e.category, e.message))
+        .collect()
+}
+
 unsafe extern "C" fn collect_log(
     env: *mut c_void,
     _name: *const c_char,
@@ -414,6 +431,8 @@ mod shared_library;
 pub use shared_library::{library_dir, library_file_name, SharedLibrary};
 mod slave;
 pub use slave::{AnyLibrary, FmiVersion, Slave, VERSIONS};
+mod test_environment;
+pub use test_environment::{time_scale, under_qemu, under_valgrind};
 
 /// The library of an FMU crate as built by `scripts/build-fmus`
 /// ([`library_dir`]/[`library_file_name`]: `target/release/lib<crate>.so` natively): one library

@@ -82,8 +82,9 @@ fn two_instances_are_independent_and_states_move_between_them() {
 #[test]
 fn unphysical_parameters_are_refused_naming_the_parameter() {
     let lib = library();
-    let reals: [(&str, u32, f64); 9] = [
+    let reals: [(&str, u32, f64); 12] = [
         ("Lm", vr::LM, 0.46),
+        ("Lm", vr::LM, 1e3),
         ("Rs", vr::RS, 0.0),
         ("Rr", vr::RR, -1.0),
         ("Ls", vr::LS, 0.0),
@@ -91,7 +92,9 @@ fn unphysical_parameters_are_refused_naming_the_parameter() {
         ("J", vr::J, 0.0),
         ("B", vr::B, -0.01),
         ("slip", vr::SLIP, 0.0),
+        ("slip", vr::SLIP, 1.5),
         ("f_supply", vr::F_SUPPLY, 0.0),
+        ("f_supply", vr::F_SUPPLY, -50.0),
     ];
     for (name, r, value) in reals {
         let (inst, log) = lib.instantiate("m", GUID, false);
@@ -108,13 +111,18 @@ fn unphysical_parameters_are_refused_naming_the_parameter() {
             "{name}: {log:?}"
         );
     }
-    for poles in [3, 0, -2] {
-        let (inst, log) = lib.instantiate("m", GUID, false);
-        let inst = inst.unwrap();
-        inst.set_integer(&[vr::P], &[poles]);
-        inst.enter_init();
-        assert_eq!(inst.exit_init(), ERROR);
-        assert!(log.lock().unwrap().iter().any(|e| e.message.contains("P:")));
+    let integers = [(vr::P, "P:", [3, 0, -2, -4, i32::MAX, i32::MIN])]
+        .into_iter()
+        .chain([(vr::MODEL, "model:", [0, 3, i32::MIN, -1, 4, i32::MAX])]);
+    for (r, name, values) in integers {
+        for value in values {
+            let (inst, log) = lib.instantiate("m", GUID, false);
+            let inst = inst.unwrap();
+            inst.set_integer(&[r], &[value]);
+            inst.enter_init();
+            assert_eq!(inst.exit_init(), ERROR, "{name} {value}");
+            assert!(log.lock().unwrap().iter().any(|e| e.message.contains(name)));
+        }
     }
     let (inst, log) = lib.instantiate("m", GUID, false);
     let inst = inst.unwrap();

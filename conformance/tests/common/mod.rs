@@ -7,8 +7,11 @@
 
 use fmi_export::{Causality, VarType, Variable};
 #[allow(unused_imports)]
-pub use fmi_import::{AnyLibrary, FmiVersion, Slave, VERSIONS};
-use fmi_import::{Library, Log, ERROR, OK};
+pub use fmi_import::{
+    logged, messages, time_scale, under_qemu, under_valgrind, AnyLibrary, FmiVersion, Slave,
+    VERSIONS,
+};
+use fmi_import::{Library, ERROR, OK};
 use std::ffi::{CStr, CString};
 use std::os::raw::{c_char, c_int, c_void};
 use std::sync::{Mutex, OnceLock};
@@ -409,22 +412,6 @@ impl Rng {
     }
 }
 
-/// True if some logged message contains `needle` with the given status.
-pub fn logged(log: &Log, status: i32, needle: &str) -> bool {
-    log.lock()
-        .unwrap()
-        .iter()
-        .any(|e| e.status == status && e.message.contains(needle))
-}
-
-pub fn messages(log: &Log) -> Vec<String> {
-    log.lock()
-        .unwrap()
-        .iter()
-        .map(|e| format!("[{} {}] {}", e.status, e.category, e.message))
-        .collect()
-}
-
 /// A logger that formats like a C master (fmpy's logger calls vsnprintf with the format and
 /// the arguments it is given): the message is whatever `snprintf(fmt, arg)` produces (glibc's
 /// on Linux, msvcrt's on Windows). The FMU's variadic call passes its first argument after the
@@ -647,17 +634,4 @@ pub fn env_usize(name: &str, default: usize) -> usize {
         .ok()
         .and_then(|s| s.parse().ok())
         .unwrap_or(default)
-}
-
-/// True when running under qemu-user (scripts/test-platforms sets CONFORMANCE_EMULATED for the
-/// aarch64 run): the process's resident set is then mostly the emulator's translated code,
-/// which grows with every library loaded anew, so a bound on it measures qemu, not the FMU.
-pub fn under_qemu() -> bool {
-    std::env::var_os("CONFORMANCE_EMULATED").is_some_and(|v| v == "qemu")
-}
-
-/// True when running under valgrind (scripts/valgrind sets it): tests that exist only to bound
-/// time or to run long then shrink their work, never their checks.
-pub fn under_valgrind() -> bool {
-    std::env::var_os("CONFORMANCE_VALGRIND").is_some()
 }

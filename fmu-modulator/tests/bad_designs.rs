@@ -3,11 +3,11 @@
 //! fmi2Error and a log naming the parameter, within a bounded time, and the instance must then
 //! be in the Error state (fmi2Reset recovers it).
 
-mod common;
-
-use common::*;
-use fmi_import::{Instance, Library, ERROR, OK, WARNING};
-use fmu_modulator::md::{ntfdesign, vr};
+use fmi_export::{Causality, VarType, Variable};
+use fmi_import::{
+    logged, messages, time_scale, under_valgrind, Instance, Library, ERROR, OK, WARNING,
+};
+use fmu_modulator::md::{ntfdesign, vr, GUID, VARIABLES};
 use std::time::{Duration, Instant};
 
 /// How long refusing a design may take: 5 s on the machine itself, scaled by
@@ -15,7 +15,19 @@ use std::time::{Duration, Instant};
 /// qemu-user, which runs the aarch64 code several times slower; the bound measures the machine,
 /// the checks beside it do not change).
 fn bound() -> Duration {
-    Duration::from_secs(5) * env_usize("CONFORMANCE_TIME_SCALE", 1) as u32
+    Duration::from_secs(5) * time_scale()
+}
+
+fn library() -> Library {
+    Library::load(&fmi_import::release_library("fmu_modulator")).unwrap()
+}
+
+/// Every Real output and calculated parameter (what an accepted design must leave finite).
+fn real_outputs() -> impl Iterator<Item = u32> {
+    use Causality::{CalculatedParameter, Output};
+    let computed = |v: &&Variable| matches!(v.causality, Output | CalculatedParameter);
+    let real = |v: &&Variable| v.ty == VarType::Real;
+    VARIABLES.iter().filter(computed).filter(real).map(|v| v.vr)
 }
 
 /// Held by the tests that time designs, so that they do not share the cores (and the time
@@ -57,8 +69,8 @@ fn exit_init<'a>(
 }
 
 /// Refused, in time, with an error naming `name`, then in the Error state; reset recovers.
-fn assert_refused(kind: Kind, lib: &Library, what: &str, name: &str, params: &[P]) -> String {
-    let (s, dt, inst, log) = exit_init(lib, kind.guid(), params);
+fn assert_refused(lib: &Library, what: &str, name: &str, params: &[P]) -> String {
+    let (s, dt, inst, log) = exit_init(lib, GUID, params);
     assert_eq!(
         s,
         ERROR,
@@ -98,8 +110,7 @@ fn assert_refused(kind: Kind, lib: &Library, what: &str, name: &str, params: &[P
 
 #[test]
 fn malformed_ntf_custom_is_refused_with_the_reason() {
-    let kind = Kind::modulator();
-    let lib = kind.load();
+    let lib = library();
     let deep = "[".repeat(100_000);
     let long_numbers = format!("{{\"b\":[1{}],\"a\":[1]}}", ",0.5".repeat(100_000));
     let cases: Vec<(&str, String, &str)> = vec![
@@ -202,7 +213,6 @@ fn malformed_ntf_custom_is_refused_with_the_reason() {
     ];
     for (what, json, reason) in cases {
         let msg = assert_refused(
-            kind,
             &lib,
             what,
             "ntf_custom",
@@ -220,8 +230,7 @@ fn malformed_ntf_custom_is_refused_with_the_reason() {
 
 #[test]
 fn designs_that_cannot_be_solved_fail_clearly_and_in_time() {
-    let kind = Kind::modulator();
-    let lib = kind.load();
+    let lib = library();
     let fir = |order: i32, h_inf: f64| {
         vec![
             P::I(vr::NTF_DESIGN, ntfdesign::MOTOR_FIR),
@@ -237,7 +246,7 @@ fn designs_that_cannot_be_solved_fail_clearly_and_in_time() {
         ("delsig h_inf = 1", vec![P::R(vr::H_INF, 1.0)]),
         ("delsig h_inf = -3", vec![P::R(vr::H_INF, -3.0)]),
     ] {
-        assert_refused(kind, &lib, what, "h_inf", &params);
+        assert_refused(&lib, what, "h_inf", &params);
     }
     // Barely feasible or numerically hard designs, each with its recorded outcome: a design that
     // meets its contract, or a clear error naming the parameter, within the bound. A change of
@@ -329,7 +338,7 @@ fn designs_that_cannot_be_solved_fail_clearly_and_in_time() {
 
 #[test]
 fn the_largest_fir_orders_design_in_time() {
-    let lib = Kind::modulator().load();
+    let lib = library();
     let fir = |order: i32, h_inf: f64| {
         vec![
             P::I(vr::NTF_DESIGN, ntfdesign::MOTOR_FIR),
@@ -372,9 +381,8 @@ enum Outcome {
 /// Each design gives its expected outcome, within the bound.
 fn check_hard_designs(lib: &Library, hard: Vec<(&str, Vec<P>, Outcome)>) {
     let _serial = TIMED.lock().unwrap_or_else(|e| e.into_inner());
-    let kind = Kind::modulator();
     for (what, params, expected) in hard {
-        let (s, dt, inst, log) = exit_init(lib, kind.guid(), &params);
+        let (s, dt, inst, log) = exit_init(lib, GUID, &params);
         assert!(dt < bound(), "{what}: took {dt:?}");
         if expected == Outcome::Design {
             assert_eq!(s, OK, "{what}: must design; log {:?}", messages(&log));
@@ -391,7 +399,7 @@ fn check_hard_designs(lib: &Library, hard: Vec<(&str, Vec<P>, Outcome)>) {
                 peak.is_finite() && peak <= h_inf + 1e-6,
                 "{what}: accepted design has peak gain {peak} > h_inf {h_inf}"
             );
-            for r in kind.real_outputs() {
+            for r in real_outputs() {
                 assert!(
                     inst.real(r).is_finite(),
                     "{what}: calculated value {r} = {}",
@@ -423,7 +431,7 @@ fn check_hard_designs(lib: &Library, hard: Vec<(&str, Vec<P>, Outcome)>) {
             let rest = &e.message["fmi2ExitInitializationMode: ".len()..];
             let param = rest.split(':').next().unwrap();
             assert!(
-                kind.variables().iter().any(|v| v.name == param),
+                VARIABLES.iter().any(|v| v.name == param),
                 "{what}: the error must name a parameter: {:?}",
                 e.message
             );
@@ -439,8 +447,7 @@ fn check_hard_designs(lib: &Library, hard: Vec<(&str, Vec<P>, Outcome)>) {
 
 #[test]
 fn orders_and_enumerations_beyond_their_range_are_refused() {
-    let kind = Kind::modulator();
-    let lib = kind.load();
+    let lib = library();
     let fir = ntfdesign::MOTOR_FIR;
     let cases: Vec<(&str, Vec<P>)> = vec![
         ("order", vec![P::I(vr::ORDER, 0)]),
@@ -510,27 +517,7 @@ fn orders_and_enumerations_beyond_their_range_are_refused() {
                 .collect::<Vec<_>>()
                 .join(" ")
         );
-        assert_refused(kind, &lib, &what, name, &params);
-    }
-    let kind = Kind::motor();
-    let lib = kind.load();
-    use fmu_motor::md::vr as m;
-    let cases: Vec<(&str, Vec<P>)> = vec![
-        ("model", vec![P::I(m::MODEL, 0)]),
-        ("model", vec![P::I(m::MODEL, 3)]),
-        ("model", vec![P::I(m::MODEL, i32::MIN)]),
-        ("P", vec![P::I(m::P, 0)]),
-        ("P", vec![P::I(m::P, 3)]),
-        ("P", vec![P::I(m::P, -4)]),
-        ("P", vec![P::I(m::P, i32::MAX)]),
-        ("P", vec![P::I(m::P, i32::MIN)]),
-        ("slip", vec![P::I(m::MODEL, 2), P::R(m::SLIP, 1.5)]),
-        ("f_supply", vec![P::R(m::F_SUPPLY, -50.0)]),
-        ("J", vec![P::R(m::J, 0.0)]),
-        ("Lm", vec![P::R(m::LM, 1e3)]),
-    ];
-    for (name, params) in cases {
-        assert_refused(kind, &lib, name, name, &params);
+        assert_refused(&lib, &what, name, &params);
     }
 }
 
@@ -578,9 +565,8 @@ fn pole_magnitudes(ntf: &str) -> Vec<f64> {
 #[test]
 fn random_parameter_vectors_give_designs_within_h_inf_or_name_a_parameter() {
     let _serial = TIMED.lock().unwrap_or_else(|e| e.into_inner());
-    let kind = Kind::modulator();
-    let lib = kind.load();
-    let names: Vec<&str> = kind.variables().iter().map(|v| v.name).collect();
+    let lib = library();
+    let names: Vec<&str> = VARIABLES.iter().map(|v| v.name).collect();
     let mut rng = Rng(0x9e37_79b9_7f4a_7c15);
     let (mut ok, mut warned) = (0, 0);
     let mut refused = std::collections::BTreeMap::new();
@@ -613,7 +599,7 @@ fn random_parameter_vectors_give_designs_within_h_inf_or_name_a_parameter() {
         if valgrind && design == ntfdesign::MOTOR_FIR {
             continue;
         }
-        let (s, dt, inst, log) = exit_init(&lib, kind.guid(), &params);
+        let (s, dt, inst, log) = exit_init(&lib, GUID, &params);
         assert!(valgrind || dt < bound(), "case {case}: took {dt:?}");
         let l = log.lock().unwrap().clone();
         match s {

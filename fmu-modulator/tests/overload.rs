@@ -4,13 +4,10 @@
 //! (modelDescription/DeltaSigmaModulator.html), the loop filter restarts from rest on each
 //! overload, after which the modulator carries on normally.
 
-mod common;
-
-use common::*;
 use deltasigma::modulator::Modulator;
 use deltasigma::{impulse_l1_norm, Ntf};
-use fmi_import::{Instance, OK, WARNING};
-use fmu_modulator::md::{ntfdesign, vr};
+use fmi_import::{Instance, Library, OK, WARNING};
+use fmu_modulator::md::{ntfdesign, vr, GUID};
 
 const V_FS: f64 = 320.0;
 
@@ -43,8 +40,8 @@ impl Reference {
 }
 
 fn overloaded(design: i32, order: i32) {
-    let lib = Kind::modulator().load();
-    let (inst, log) = lib.instantiate("overload", Kind::modulator().guid(), false);
+    let lib = Library::load(&fmi_import::release_library("fmu_modulator")).unwrap();
+    let (inst, log) = lib.instantiate("overload", GUID, false);
     let inst = inst.unwrap();
     assert_eq!(
         inst.set_integer(
