@@ -253,7 +253,8 @@ fn write_co_simulation(s: &mut String, cs: &Element) -> Result<(), String> {
             ("canGetAndSetFMUstate", Map::Rename("canGetAndSetFMUState")),
             ("canSerializeFMUstate", Map::Rename("canSerializeFMUState")),
             ("providesDirectionalDerivative", Map::Drop(None)),
-            ("maxOutputDerivativeOrder", Map::Drop(Some(&["0"]))),
+            // written below, as it is (checked by crate::parse)
+            ("maxOutputDerivativeOrder", Map::Drop(None)),
             ("canInterpolateInputs", Map::Drop(FALSE)),
             ("canRunAsynchronuously", Map::Drop(FALSE)),
             // FMI 3.0 has no memory callbacks.
@@ -265,7 +266,9 @@ fn write_co_simulation(s: &mut String, cs: &Element) -> Result<(), String> {
         write!(s, "\n    {k}=\"{}\"", escape(v)).unwrap();
     }
     write_derivative_capabilities(s, cs);
-    s.push_str("\n    maxOutputDerivativeOrder=\"0\"\n    hasEventMode=\"false\"\n    providesIntermediateUpdate=\"false\"\n    mightReturnEarlyFromDoStep=\"false\"/>\n");
+    let order = cs.attr("maxOutputDerivativeOrder").unwrap_or("0");
+    write!(s, "\n    maxOutputDerivativeOrder=\"{}\"", escape(order)).unwrap();
+    s.push_str("\n    hasEventMode=\"false\"\n    providesIntermediateUpdate=\"false\"\n    mightReturnEarlyFromDoStep=\"false\"/>\n");
     Ok(())
 }
 
@@ -747,6 +750,27 @@ mod tests {
             "providesDirectionalDerivative=\"yes\"",
         );
         assert!(crate::parse(&bad).unwrap_err().contains("true or false"));
+    }
+
+    #[test]
+    fn the_output_derivative_order_is_carried_and_generated() {
+        let source = source("ThreePhaseSource");
+        let one = source.replace(
+            "maxOutputDerivativeOrder=\"0\"",
+            "maxOutputDerivativeOrder=\"1\"",
+        );
+        assert!(model_description(&one)
+            .unwrap()
+            .contains("maxOutputDerivativeOrder=\"1\""));
+        assert!(crate::generate_rust(&crate::parse(&one).unwrap(), &one)
+            .contains("pub const MAX_OUTPUT_DERIVATIVE_ORDER: u32 = 1;"));
+        let bad = source.replace(
+            "maxOutputDerivativeOrder=\"0\"",
+            "maxOutputDerivativeOrder=\"-1\"",
+        );
+        assert!(crate::parse(&bad)
+            .unwrap_err()
+            .contains("non-negative integer"));
     }
 
     #[test]

@@ -107,6 +107,9 @@ pub struct ModelDescription {
     /// `providesDirectionalDerivative` of `<CoSimulation>` (and `<ModelExchange>`, which must
     /// agree: one binary): the model implements the Jacobian hook.
     pub provides_directional_derivative: bool,
+    /// `maxOutputDerivativeOrder` of `<CoSimulation>` (0 if absent): the model implements the
+    /// output-derivative hook up to this order.
+    pub max_output_derivative_order: u32,
 }
 
 /// The source XML without the FMI-3-only [`FMI3_TOOL`] (and without `VendorAnnotations` if
@@ -404,6 +407,15 @@ pub fn parse(xml: &str) -> Result<ModelDescription, String> {
     md.initial_unknowns = indices("InitialUnknowns")?;
     md.derivatives = indices("Derivatives")?;
     md.provides_directional_derivative = provides_directional_derivative(&root)?;
+    md.max_output_derivative_order = match root
+        .child("CoSimulation")
+        .and_then(|cs| cs.attr("maxOutputDerivativeOrder"))
+    {
+        None => 0,
+        Some(v) => v.parse().map_err(|_| {
+            format!("CoSimulation/@maxOutputDerivativeOrder = {v:?}: a non-negative integer")
+        })?,
+    };
     if let Some(me) = root.child("ModelExchange") {
         md.model_exchange = true;
         if me.attr("modelIdentifier") != Some(md.model_identifier.as_str()) {
@@ -850,7 +862,8 @@ pub fn generate_rust(md: &ModelDescription, xml: &str) -> String {
     s
 }
 
-/// `MODEL_EXCHANGE`, `PROVIDES_DIRECTIONAL_DERIVATIVE` and `CONTINUOUS_STATES`: the state
+/// `MODEL_EXCHANGE`, the capabilities (`PROVIDES_DIRECTIONAL_DERIVATIVE`,
+/// `MAX_OUTPUT_DERIVATIVE_ORDER`) and `CONTINUOUS_STATES`: the state
 /// vector in ModelStructure/Derivatives order, each state with its derivative and nominal
 /// value (1 unless stated).
 fn write_continuous_states(s: &mut String, md: &ModelDescription) {
@@ -859,6 +872,12 @@ fn write_continuous_states(s: &mut String, md: &ModelDescription) {
         s,
         "pub const PROVIDES_DIRECTIONAL_DERIVATIVE: bool = {};",
         md.provides_directional_derivative
+    )
+    .unwrap();
+    writeln!(
+        s,
+        "pub const MAX_OUTPUT_DERIVATIVE_ORDER: u32 = {};",
+        md.max_output_derivative_order
     )
     .unwrap();
     writeln!(

@@ -849,6 +849,32 @@ pub unsafe fn get_adjoint_derivative<M: CoSimModel>(
     }
 }
 
+/// `fmi3GetOutputDerivatives`: `orders[i]`-th derivative of `vr[i]` into `values[i]`.
+///
+/// # Safety
+/// FMI calling convention: arrays of the given lengths.
+pub unsafe fn get_output_derivatives<M: CoSimModel>(
+    c: Fmi3Instance,
+    vr: *const Fmi3ValueReference,
+    nvr: usize,
+    orders: *const Fmi3Int32,
+    values: *mut Fmi3Float64,
+    nv: usize,
+) -> Fmi3Status {
+    let op = Op::GetOutputDerivatives;
+    // SAFETY: FMI calling convention: arrays of the given lengths.
+    unsafe {
+        with::<M>(c, "fmi3GetOutputDerivatives", |inst| {
+            match (slice(vr, nvr), slice(orders, nvr), slice_mut(values, nv)) {
+                (Some(vr), Some(o), Some(v)) => inst.get_output_derivatives(vr, o, v),
+                (None, ..) => inst.output_derivatives_null_array(op, "valueReferences"),
+                (_, None, _) => inst.output_derivatives_null_array(op, "orders"),
+                (.., None) => inst.output_derivatives_null_array(op, "values"),
+            }
+        })
+    }
+}
+
 /// Why the functions of other interfaces and capabilities are refused.
 pub const NOT_SCHEDULED: &str = "a Scheduled Execution function; this FMU is Co-Simulation only";
 pub const NO_EVENT_MODE: &str = "hasEventMode is false";
@@ -1034,8 +1060,8 @@ macro_rules! export_fmi3 {
                 // Co-Simulation
                 fmi3EnterStepMode(c: Inst) -> St => f3::unsupported_cs(c, name,
                     "without Event Mode, fmi3ExitInitializationMode enters Step Mode");
-                fmi3GetOutputDerivatives(c: Inst, _vr: Vr, _nvr: usize, _orders: *const i32, _v: *mut f64,
-                    _nv: usize) -> St => f3::unsupported_cs(c, name, "maxOutputDerivativeOrder is 0");
+                fmi3GetOutputDerivatives(c: Inst, vr: Vr, nvr: usize, orders: *const i32, values: *mut f64,
+                    nv: usize) -> St => f3::get_output_derivatives;
                 fmi3DoStep(c: Inst, t: f64, h: f64, no_set_prior: Fmi3Boolean,
                     event_handling_needed: *mut Fmi3Boolean, terminate_simulation: *mut Fmi3Boolean,
                     early_return: *mut Fmi3Boolean, last_successful_time: *mut f64) -> St => f3::do_step;

@@ -264,6 +264,10 @@ pub trait CoSimModel: Sized + 'static {
     /// [`CoSimModel::partial_derivative`], and the layer answers the directional (and, in FMI
     /// 3.0, the adjoint) derivative functions from it; otherwise they are refused.
     const PROVIDES_DIRECTIONAL_DERIVATIVE: bool = false;
+    /// The description's `maxOutputDerivativeOrder`: the model implements
+    /// [`CoSimModel::output_derivative`] up to this order, and the layer answers
+    /// `fmi2GetRealOutputDerivatives`/`fmi3GetOutputDerivatives` from it; 0: refused.
+    const MAX_OUTPUT_DERIVATIVE_ORDER: u32 = 0;
 
     /// A model before start values are applied.
     fn new() -> Self;
@@ -286,6 +290,12 @@ pub trait CoSimModel: Sized + 'static {
     /// state), as the layer has checked. Only asked of a model with
     /// [`CoSimModel::PROVIDES_DIRECTIONAL_DERIVATIVE`].
     fn partial_derivative(&self, _unknown: u32, _known: u32) -> f64 {
+        0.0
+    }
+
+    /// The `order`-th time derivative (1 ≤ order ≤ MAX_OUTPUT_DERIVATIVE_ORDER) of the
+    /// continuous Real output `vr` at the end of the last step, as the layer has checked.
+    fn output_derivative(&self, _vr: u32, _order: u32) -> f64 {
         0.0
     }
 
@@ -371,6 +381,7 @@ macro_rules! model_description {
         const MODEL_EXCHANGE: bool = $md::MODEL_EXCHANGE;
         const CONTINUOUS_STATES: &'static [$crate::ContinuousState] = $md::CONTINUOUS_STATES;
         const PROVIDES_DIRECTIONAL_DERIVATIVE: bool = $md::PROVIDES_DIRECTIONAL_DERIVATIVE;
+        const MAX_OUTPUT_DERIVATIVE_ORDER: u32 = $md::MAX_OUTPUT_DERIVATIVE_ORDER;
     };
 }
 

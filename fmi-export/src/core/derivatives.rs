@@ -1,4 +1,7 @@
-//! Partial derivatives on an [`Instance`]: `fmi2GetDirectionalDerivative`,
+//! Derivatives on an [`Instance`]: the outputs' time derivatives (`fmi2GetRealOutputDerivatives`,
+//! `fmi3GetOutputDerivatives`, for the models with `maxOutputDerivativeOrder` > 0:
+//! [`CoSimModel::MAX_OUTPUT_DERIVATIVE_ORDER`], [`CoSimModel::output_derivative`]), and the
+//! partial derivatives `fmi2GetDirectionalDerivative`,
 //! `fmi3GetDirectionalDerivative` and `fmi3GetAdjointDerivative`, for the models whose
 //! description sets `providesDirectionalDerivative` ([`CoSimModel::PROVIDES_DIRECTIONAL_DERIVATIVE`]).
 //! The model gives one entry ∂unknown/∂known of its Jacobian at the present point
@@ -126,6 +129,77 @@ impl<M: CoSimModel> Instance<M> {
             return Ok(Status::Warning);
         }
         Ok(Status::Ok)
+    }
+
+    /// `values[i]` = the `orders[i]`-th time derivative of the continuous Real output `vrs[i]`
+    /// at the end of the last step.
+    pub fn get_output_derivatives(
+        &mut self,
+        vrs: &[u32],
+        orders: &[i32],
+        values: &mut [f64],
+    ) -> Status {
+        let op = Op::GetOutputDerivatives;
+        if let Err(s) = self.require_output_derivatives(op) {
+            return s;
+        }
+        let f = self.fname(op);
+        if orders.len() != vrs.len() || values.len() != vrs.len() {
+            return self.error(&format!(
+                "{f}: {} value references take as many orders and values, not {} and {}",
+                vrs.len(),
+                orders.len(),
+                values.len()
+            ));
+        }
+        let max = M::MAX_OUTPUT_DERIVATIVE_ORDER;
+        for (&vr, &order) in vrs.iter().zip(orders) {
+            let Some(v) = M::VARIABLES.iter().find(|v| v.vr == vr) else {
+                return self.error(&format!("{f}: unknown value reference {vr}"));
+            };
+            let continuous_output = v.ty == VarType::Real
+                && v.causality == Causality::Output
+                && v.variability == crate::Variability::Continuous;
+            if !continuous_output {
+                let real = machine::type_name(self.version(), VarType::Real);
+                return self.error(&format!(
+                    "{f}: value reference {vr} ({}) is not a continuous {real} output",
+                    v.name
+                ));
+            }
+            if !(1..=max as i64).contains(&(order as i64)) {
+                return self.error(&format!(
+                    "{f}: {}: order {order}, and maxOutputDerivativeOrder is {max}",
+                    v.name
+                ));
+            }
+        }
+        for ((o, &vr), &order) in values.iter_mut().zip(vrs).zip(orders) {
+            *o = self.model.output_derivative(vr, order as u32);
+        }
+        self.check_finite(op, vrs, values, Status::Ok)
+    }
+
+    /// An output-derivative call whose array `which` is NULL (after the capability and state
+    /// checks, as for any call).
+    pub fn output_derivatives_null_array(&self, op: Op, which: &str) -> Status {
+        match self.require_output_derivatives(op) {
+            Err(s) => s,
+            Ok(()) => self.error(&format!("{}: {which} is NULL", self.fname(op))),
+        }
+    }
+
+    /// The capability (a Co-Simulation function: in a Model Exchange instance refused as the
+    /// other interface's), then the state.
+    fn require_output_derivatives(&self, op: Op) -> Result<(), Status> {
+        if M::MAX_OUTPUT_DERIVATIVE_ORDER == 0 {
+            return Err(self.unsupported_in(
+                Interface::CoSimulation,
+                self.fname(op),
+                "maxOutputDerivativeOrder is 0",
+            ));
+        }
+        self.require(op)
     }
 
     /// The error of a call whose array `which` is NULL (after the capability and state checks,

@@ -193,6 +193,8 @@ pub enum Op {
     GetDirectionalDerivative,
     /// FMI 3.0 only.
     GetAdjointDerivative,
+    /// Co-Simulation, for the models that provide them (`maxOutputDerivativeOrder` > 0).
+    GetOutputDerivatives,
 }
 
 use Phase::*;
@@ -243,7 +245,7 @@ const fn allowed_model_exchange(version: FmiVersion, op: Op) -> Phases {
             ContinuousTimeMode,
         ]),
         (_, Op::Set(_)) => Phases::of(&[Instantiated, InitializationMode, EventMode]),
-        (_, Op::DoStep | Op::GetStatus(_)) => Phases::NONE,
+        (_, Op::DoStep | Op::GetStatus(_) | Op::GetOutputDerivatives) => Phases::NONE,
         (Fmi2, Op::EnterEventMode) => ME_SOLVING,
         (Fmi3, Op::EnterEventMode) => Phases::of(&[ContinuousTimeMode]),
         (_, Op::NewDiscreteStates | Op::EnterContinuousTimeMode) => Phases::of(&[EventMode]),
@@ -314,6 +316,8 @@ const fn allowed_co_simulation(version: FmiVersion, op: Op) -> Phases {
         (FmiVersion::Fmi3, Op::GetDirectionalDerivative | Op::GetAdjointDerivative) => {
             Phases::of(&[InitializationMode, StepComplete, Terminated, Error])
         }
+        // After a step (the Reference FMUs' masks: Step Mode, a discarded step, Terminated).
+        (_, Op::GetOutputDerivatives) => Phases::of(&[StepComplete, StepFailed, Terminated, Error]),
         (
             _,
             Op::EnterEventMode
@@ -433,11 +437,13 @@ pub fn function_name(version: FmiVersion, op: Op) -> &'static str {
         (Fmi3, Op::GetDirectionalDerivative) => "fmi3GetDirectionalDerivative",
         (Fmi2, Op::GetAdjointDerivative) => "(no FMI 2.0 adjoint derivatives)",
         (Fmi3, Op::GetAdjointDerivative) => "fmi3GetAdjointDerivative",
+        (Fmi2, Op::GetOutputDerivatives) => "fmi2GetRealOutputDerivatives",
+        (Fmi3, Op::GetOutputDerivatives) => "fmi3GetOutputDerivatives",
     }
 }
 
 /// Every operation, for tables and tests.
-pub const OPS: [Op; 45] = [
+pub const OPS: [Op; 46] = [
     Op::Instantiate,
     Op::FreeInstance,
     Op::SetDebugLogging,
@@ -483,6 +489,7 @@ pub const OPS: [Op; 45] = [
     Op::GetNumberOf,
     Op::GetDirectionalDerivative,
     Op::GetAdjointDerivative,
+    Op::GetOutputDerivatives,
 ];
 
 /// The FMI 3.0 name of an FMI 2.0 identifier that a text (a variable's description, a log

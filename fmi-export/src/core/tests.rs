@@ -143,6 +143,7 @@ impl CoSimModel for Model {
         &["logStatusWarning", "logStatusError", "logInfo", "logCalls"];
     const BLOCKS: Blocks = BLOCKS;
     const PROVIDES_DIRECTIONAL_DERIVATIVE: bool = true;
+    const MAX_OUTPUT_DERIVATIVE_ORDER: u32 = 1;
 
     fn new() -> Self {
         Model {
@@ -154,6 +155,10 @@ impl CoSimModel for Model {
     /// one with entries; here the state table is what is tested).
     fn partial_derivative(&self, _unknown: u32, _known: u32) -> f64 {
         0.0
+    }
+    /// y' = g·u.
+    fn output_derivative(&self, _vr: u32, _order: u32) -> f64 {
+        self.g * self.u
     }
     fn blocks(&self) -> Option<&BlockPorts> {
         Some(&self.blocks)
@@ -404,6 +409,10 @@ fn standard_allows(version: FmiVersion, op: Op, phase: Phase) -> bool {
         (FmiVersion::Fmi3, Op::GetDirectionalDerivative | Op::GetAdjointDerivative) => {
             matches!(fmi3_phase, InitializationMode | StepComplete | Terminated)
         }
+        // FMI 2.0 §4.2.4 and FMI 3.0 §4.2: after a step, also a failed one, and Terminated.
+        (_, Op::GetOutputDerivatives) => {
+            matches!(fmi3_phase, StepComplete | StepFailed | Terminated)
+        }
         // Model Exchange only
         (
             _,
@@ -483,6 +492,7 @@ fn perform(inst: &mut Instance<Model>, op: Op) -> Option<Status> {
             inst.get_directional_derivative(&[Y], &[U], &[1.0], &mut [0.0])
         }
         Op::GetAdjointDerivative => inst.get_adjoint_derivative(&[Y], &[U], &[1.0], &mut [0.0]),
+        Op::GetOutputDerivatives => inst.get_output_derivatives(&[Y], &[1], &mut [0.0]),
         // Model Exchange only: refused with their own message (see model_exchange tests)
         Op::EnterEventMode
         | Op::NewDiscreteStates
@@ -969,4 +979,56 @@ fn block_ports_sizes_scalars_and_state() {
     let (mut v2, _) = instance(FmiVersion::Fmi2);
     assert_eq!(v2.set_real(&[U_BLOCK], &[1.0]), Status::Error);
     assert_eq!(v2.set_uint64(&[SPS], &[2]), Status::Error);
+}
+
+#[test]
+fn output_derivatives_are_the_models_up_to_the_declared_order() {
+    for version in VERSIONS {
+        let (mut inst, log) = instance(version);
+        drive(&mut inst, Phase::StepComplete);
+        assert_eq!(inst.set_real(&[U], &[3.0]), Status::Ok);
+        let t = inst.time();
+        assert_eq!(inst.do_step(t, H), Status::Ok);
+        let mut d = [0.0];
+        assert_eq!(inst.get_output_derivatives(&[Y], &[1], &mut d), Status::Ok);
+        assert_eq!(d, [2.0 * 3.0], "y' = g·u");
+        let f = inst.fname(Op::GetOutputDerivatives);
+        let real = super::machine::type_name(version, Real);
+        for (vrs, orders, message) in [
+            (
+                &[Y][..],
+                &[2][..],
+                format!("{f}: y: order 2, and maxOutputDerivativeOrder is 1"),
+            ),
+            (
+                &[Y],
+                &[0],
+                format!("{f}: y: order 0, and maxOutputDerivativeOrder is 1"),
+            ),
+            (
+                &[U],
+                &[1],
+                format!("{f}: value reference {U} (u) is not a continuous {real} output"),
+            ),
+            (&[99], &[1], format!("{f}: unknown value reference 99")),
+            (
+                &[Y],
+                &[1, 1],
+                format!("{f}: 1 value references take as many orders and values, not 2 and 1"),
+            ),
+        ] {
+            let n0 = log.borrow().len();
+            assert_eq!(
+                inst.get_output_derivatives(vrs, orders, &mut d),
+                Status::Error
+            );
+            assert_eq!(
+                log.borrow()[n0..]
+                    .iter()
+                    .map(|e| e.2.clone())
+                    .collect::<Vec<_>>(),
+                [message]
+            );
+        }
+    }
 }
