@@ -3,8 +3,8 @@
 //! `FMU_LIBRARY_DIR`): bounds that measure the machine scale or step aside, work that only
 //! exists to run long shrinks. Never the checks themselves.
 
-/// `CONFORMANCE_TIME_SCALE` (1 if unset): scripts/test-platforms sets 10 under qemu-user, which
-/// runs aarch64 code several times slower; a time bound is multiplied by it.
+/// `CONFORMANCE_TIME_SCALE` (1 if unset): scripts/test-platforms sets 30 under qemu-user, which
+/// runs the aarch64 design searches about 22 times slower; a time bound is multiplied by it.
 pub fn time_scale() -> u32 {
     std::env::var("CONFORMANCE_TIME_SCALE")
         .ok()

@@ -41,11 +41,15 @@ pub struct PwmModulator {
 }
 
 impl PwmModulator {
-    fn sampling(&self) -> Sampling {
+    /// The sampling the parameter's selector code names (an error for any other code).
+    fn sampling(&self) -> Result<Sampling, String> {
         match self.sampling {
-            sampling::REGULAR_SYMMETRIC => Sampling::RegularSymmetric,
-            sampling::REGULAR_ASYMMETRIC => Sampling::RegularAsymmetric,
-            _ => Sampling::Natural,
+            sampling::NATURAL => Ok(Sampling::Natural),
+            sampling::REGULAR_SYMMETRIC => Ok(Sampling::RegularSymmetric),
+            sampling::REGULAR_ASYMMETRIC => Ok(Sampling::RegularAsymmetric),
+            other => Err(format!(
+                "sampling: must be 1 (natural), 2 (regular_symmetric) or 3 (regular_asymmetric), got {other}"
+            )),
         }
     }
 
@@ -171,12 +175,7 @@ impl CoSimModel for PwmModulator {
     #[allow(clippy::neg_cmp_op_on_partial_ord)] // the negated tests also refuse NaN
     fn calculate(&mut self, ctx: &Context) -> Result<(), String> {
         self.carrier.validate()?;
-        if !(sampling::NATURAL..=sampling::REGULAR_ASYMMETRIC).contains(&self.sampling) {
-            return Err(format!(
-                "sampling: must be 1 (natural), 2 (regular_symmetric) or 3 (regular_asymmetric), got {}",
-                self.sampling
-            ));
-        }
+        let mode = self.sampling()?;
         if !(self.v_full_scale > 0.0 && self.v_full_scale < f64::INFINITY) {
             return Err(format!(
                 "v_full_scale: must be finite and > 0, got {}",
@@ -198,7 +197,7 @@ impl CoSimModel for PwmModulator {
             "carrier {} Hz, a peak at t_start + {} s, {:?} sampling, +-{} V",
             self.carrier.frequency,
             self.carrier.phase / (2.0 * std::f64::consts::PI * self.carrier.frequency),
-            self.sampling(),
+            mode,
             self.v_full_scale
         ));
         Ok(())
@@ -219,7 +218,7 @@ impl CoSimModel for PwmModulator {
         let block = n > 1;
         // Sub-interval j is [t + j·dt, t + j·dt + dt): what a master stepping h/N passes.
         let dt = if block { h / n as f64 } else { h };
-        let sampling = self.sampling();
+        let sampling = self.sampling()?;
         let inputs: &[f64] = if block {
             self.blocks.get(vr::V_REF_BLOCK)
         } else {
