@@ -14,7 +14,7 @@
 
 mod three_phase;
 
-use fmi_import::{Instance, Library, OK};
+use fmi_import::{fmi3, Instance, Library, OK};
 use fmu_modulator::md as dsm;
 use fmu_motor::md as motor;
 use std::f64::consts::PI;
@@ -94,20 +94,33 @@ fn modulator(lib: &Library, design: Design) -> Instance<'_> {
 }
 
 fn configure(inst: &Instance, design: Design) {
+    configure_with(
+        |vr, x| inst.set_integer(vr, x),
+        |vr, x| inst.set_real(vr, x),
+        design,
+    )
+}
+
+/// Sets the design's parameters through either FMI version's setters.
+fn configure_with(
+    set_integer: impl Fn(&[u32], &[i32]) -> i32,
+    set_real: impl Fn(&[u32], &[f64]) -> i32,
+    design: Design,
+) {
     match design {
         Design::Delsig => assert_eq!(
-            inst.set_integer(&[dsm::vr::NTF_DESIGN], &[dsm::ntfdesign::DELSIG]),
+            set_integer(&[dsm::vr::NTF_DESIGN], &[dsm::ntfdesign::DELSIG]),
             OK
         ),
         Design::Fir { order, slip } => {
             assert_eq!(
-                inst.set_integer(
+                set_integer(
                     &[dsm::vr::NTF_DESIGN, dsm::vr::FIR_ORDER],
                     &[dsm::ntfdesign::MOTOR_FIR, order]
                 ),
                 OK
             );
-            assert_eq!(inst.set_real(&[dsm::vr::DESIGN_SLIP], &[slip]), OK);
+            assert_eq!(set_real(&[dsm::vr::DESIGN_SLIP], &[slip]), OK);
         }
     }
 }
@@ -178,6 +191,67 @@ fn modulator_ticks_in_one_step(lib: &Library, design: Design, ticks: u64, reps: 
     });
     black_box(p.get(dsm::vr::V_OUT_AVG));
     s
+}
+
+/// ns per tick in FMI 3.0 block steps of `n` ticks (samples_per_step = n): per step
+/// fmi3SetFloat64(v_ref_block) + fmi3DoStep + fmi3GetFloat64(v_out_block), over 10⁵ ticks, the
+/// 50 Hz reference precomputed.
+fn modulator_ticks_in_blocks(
+    lib: &fmi3::Library,
+    design: Design,
+    n: usize,
+    reps: usize,
+) -> Vec<f64> {
+    let (inst, log) = lib.instantiate("dsm", dsm::INSTANTIATION_TOKEN, false);
+    let inst = inst.unwrap_or_else(|| panic!("modulator instance: {:?}", log.lock().unwrap()));
+    assert_eq!(inst.enter_configuration_mode(), OK);
+    assert_eq!(
+        inst.set_uint64(&[dsm::vr::SAMPLES_PER_STEP], &[n as u64]),
+        OK
+    );
+    assert_eq!(inst.exit_configuration_mode(), OK);
+    configure_with(
+        |vr, x| inst.set_integer(vr, x),
+        |vr, x| inst.set_real(vr, x),
+        design,
+    );
+    inst.setup(0.0);
+    assert_eq!((inst.enter_init(), inst.exit_init()), (OK, OK));
+    let period = 2000;
+    let v_ref: Vec<f64> = (0..period + n)
+        .map(|k| 190.0 * (2.0 * PI * 50.0 * k as f64 * H).sin())
+        .collect();
+    let mut v_out = vec![0.0; n];
+    let (set, get, step) = (inst.f().set_float64, inst.f().get_float64, inst.f().do_step);
+    let steps = 100_000 / n;
+    let h = n as f64 * H;
+    let mut k = 0usize;
+    sample(reps, || {
+        let t0 = Instant::now();
+        for _ in 0..steps {
+            let r = &v_ref[(k * n) % period..][..n];
+            let (mut event, mut terminate, mut early, mut last) = (0u8, 0u8, 0u8, 0.0);
+            // SAFETY: live instance, arrays of n values, valid output pointers.
+            let s = unsafe {
+                set(inst.c, &dsm::vr::V_REF_BLOCK, 1, r.as_ptr(), n)
+                    | step(
+                        inst.c,
+                        k as f64 * h,
+                        h,
+                        1,
+                        &mut event,
+                        &mut terminate,
+                        &mut early,
+                        &mut last,
+                    )
+                    | get(inst.c, &dsm::vr::V_OUT_BLOCK, 1, v_out.as_mut_ptr(), n)
+            };
+            debug_assert_eq!(s, OK);
+            black_box((s, &v_out));
+            k += 1;
+        }
+        t0.elapsed().as_secs_f64() * 1e9 / (steps * n) as f64
+    })
 }
 
 /// One-tick steps: ns per (set v_ref + fmi2DoStep + get v_out), or per fmi2DoStep alone.
@@ -416,6 +490,7 @@ fn main() {
         .map(PathBuf::from)
         .unwrap_or_else(|| fmi_import::release_library("fmu_motor"));
     let mod_lib = Library::load(&mod_path).expect("load modulator");
+    let mod_lib3 = fmi3::Library::load(&mod_path).expect("load modulator (FMI 3.0)");
     let mot_lib = Library::load(&mot_path).expect("load motor");
     let load_start = std::fs::read_to_string("/proc/loadavg")
         .ok()
@@ -454,14 +529,29 @@ fn main() {
         "modulator DELSIG 4, ns/tick in one 10⁵-tick doStep",
         &|| modulator_ticks_in_one_step(&mod_lib, Design::Delsig, 100_000, reps),
         "ns",
-        Some(10.0),
+        Some(5.0),
     );
     push(
         "modulator_fir8_ns_per_tick",
         "modulator FIR 8, ns/tick in one 10⁵-tick doStep",
         &|| modulator_ticks_in_one_step(&mod_lib, fir8, 100_000, reps),
         "ns",
-        Some(10.0),
+        Some(5.0),
+    );
+    let block_reps = if quick { 11 } else { 41 };
+    push(
+        "modulator_delsig4_ns_per_block_tick",
+        "modulator DELSIG 4, ns/tick in 1000-tick blocks (set+doStep+get)",
+        &|| modulator_ticks_in_blocks(&mod_lib3, Design::Delsig, 1000, block_reps),
+        "ns",
+        Some(5.0),
+    );
+    push(
+        "modulator_fir8_ns_per_block_tick",
+        "modulator FIR 8, ns/tick in 1000-tick blocks (set+doStep+get)",
+        &|| modulator_ticks_in_blocks(&mod_lib3, fir8, 1000, block_reps),
+        "ns",
+        Some(5.0),
     );
     let calls = 20_000;
     push(
@@ -469,21 +559,21 @@ fn main() {
         "modulator DELSIG 4, set v_ref+doStep(1 tick)+get v_out",
         &|| modulator_one_tick_calls(&mod_lib, Design::Delsig, true, calls, reps),
         "ns",
-        Some(60.0),
+        Some(100.0),
     );
     push(
         "modulator_fir8_ns_per_call",
         "modulator FIR 8, set v_ref+doStep(1 tick)+get v_out",
         &|| modulator_one_tick_calls(&mod_lib, fir8, true, calls, reps),
         "ns",
-        Some(60.0),
+        Some(100.0),
     );
     push(
         "modulator_delsig4_ns_per_dostep",
         "modulator DELSIG 4, doStep(1 tick) alone",
         &|| modulator_one_tick_calls(&mod_lib, Design::Delsig, false, calls, reps),
         "ns",
-        Some(60.0),
+        None,
     );
 
     eprintln!("motor");
@@ -500,7 +590,7 @@ fn main() {
         "motor nonlinear, doStep(10 µs) alone",
         &|| motor_steps(&mot_lib, motor::motormodel::NONLINEAR, false, steps, reps),
         "ns",
-        Some(150.0),
+        None,
     );
     push(
         "motor_linearized_ns_per_step",

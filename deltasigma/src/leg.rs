@@ -54,18 +54,21 @@ impl RecentChanges {
         }
     }
 
-    /// Notes a change at tick `k` (ticks in increasing order).
-    #[inline]
-    pub fn push(&mut self, k: u64) {
-        self.ticks.push_back(k);
+    /// Notes changes at ticks `first + o` for the offsets `o` (increasing, after the ticks
+    /// held) at or after `from`, in bulk: a step's changes arrive as one slice.
+    pub fn extend(&mut self, first: u64, offsets: &[u64], from: u64) {
+        let start = offsets.partition_point(|&o| o < from);
+        self.ticks
+            .extend(offsets[start..].iter().map(|&o| first + o));
     }
 
     /// Forgets the changes that left the window of `window` ticks before `next_tick`.
     pub fn trim(&mut self, next_tick: u64, window: u64) {
         let oldest = next_tick.saturating_sub(window);
-        while self.ticks.front().is_some_and(|&k| k < oldest) {
-            self.ticks.pop_front();
-        }
+        // A scan from the front, not a binary search: with one tick per step at most one
+        // change leaves, and the scan stops at once.
+        let gone = self.ticks.iter().take_while(|&&k| k < oldest).count();
+        self.ticks.drain(..gone);
     }
 
     /// Changes per second at clock `fs` over the last `window` ticks before `next_tick` (all
@@ -137,9 +140,7 @@ mod tests {
     #[test]
     fn recent_rate_counts_the_changes_inside_the_window() {
         let mut r = RecentChanges::default();
-        for k in [1, 5, 9, 12] {
-            r.push(k);
-        }
+        r.extend(0, &[1, 5, 9, 12], 0);
         // ticks 0..13 run, window 8: changes at 5..=12 count, three of them (5 left at trim)
         r.trim(13, 8);
         assert_eq!(r.iter().copied().collect::<Vec<_>>(), [5, 9, 12]);
@@ -148,6 +149,14 @@ mod tests {
         assert_eq!(r.rate(1000.0, 100, 13), 3.0 * 1000.0 / 13.0);
         assert_eq!(RecentChanges::default().rate(1000.0, 8, 0), 0.0);
         assert_eq!(RecentChanges::from_ticks(r.iter().copied()), r);
+        // in bulk: offsets from tick 20, those before offset 3 left out
+        r.extend(20, &[1, 3, 4, 9], 3);
+        assert_eq!(
+            r.iter().copied().collect::<Vec<_>>(),
+            [5, 9, 12, 23, 24, 29]
+        );
+        r.trim(30, 7);
+        assert_eq!(r.iter().copied().collect::<Vec<_>>(), [23, 24, 29]);
     }
 
     #[test]

@@ -85,7 +85,7 @@ impl Rng {
 /// Standard normal pairs by Box–Muller (fixed cost per pair, unlike the polar method's
 /// rejection loop); the second value of each pair is cached.
 #[derive(Clone, Debug, PartialEq)]
-struct Gauss {
+pub(crate) struct Gauss {
     rng: Rng,
     spare: Option<f64>,
 }
@@ -218,8 +218,8 @@ impl Modulator {
         macro_rules! dispatch {
             ($($k:literal)*) => {
                 match self.n {
-                    $($k => self.step::<$k>(u),)*
-                    _ => self.step_dyn(u),
+                    $($k => self.step_order::<$k>(u),)*
+                    _ => self.step_any_order(u),
                 }
             };
         }
@@ -231,41 +231,43 @@ impl Modulator {
         self.dither * self.gauss.next()
     }
 
+    /// One tick of an NTF of order N (the kernel [`Modulator::tick`] selects).
     #[inline(always)]
-    fn step<const N: usize>(&mut self, u: f64) -> (f64, f64) {
-        // u + 0.0 turns −0 into +0 (off the critical path), so y is never −0 and its sign bit
-        // is exactly DELSIG's test y >= 0.
-        let u = u + 0.0;
-        let w = self.s[0];
-        let y = u + w;
-        let yq = if self.dither > 0.0 {
-            y + self.dither_sample()
-        } else {
-            y
-        };
-        if self.levels == 2 {
-            // Binary: q = copysign(1, y) (bit operations, no compare or branch on the
-            // tick-to-tick chain: the bitstream is noise, a branch would mispredict half the
-            // time); update t + c·q, t = (s' − c·u) − b·w with the u terms first so that only
-            // the ·w product and c·q are on the chain. For FIR NTFs b = c.
-            let q = 1f64.copysign(yq);
-            for i in 0..N {
-                let t = (self.s[i + 1] - self.c[i] * u) - self.bw[i] * w;
-                self.s[i] = t + self.c[i] * q;
-            }
-            self.remember(q - y);
-            (q, y)
-        } else {
-            let q = quantize(yq, self.levels);
-            for i in 0..N {
-                self.s[i] = ((self.s[i + 1] - self.c[i] * u) - self.bw[i] * w) + self.c[i] * q;
-            }
-            self.remember(q - y);
-            (q, y)
-        }
+    fn step_order<const N: usize>(&mut self, u: f64) -> (f64, f64) {
+        self.with_kernel::<N, false, false, _>(|k| k.tick(u))
     }
 
-    fn step_dyn(&mut self, u: f64) -> (f64, f64) {
+    /// Runs `f` on the order-N kernel: the filter state and coefficients copied into locals
+    /// (registers, not memory: the state read at a tick is the one written at the tick before,
+    /// and a store-to-load round trip would sit on that chain), written back afterwards.
+    /// FIR = true is for FIR NTFs only (b = c: half the coefficients to hold), BINARY = true
+    /// for two levels without dither only (no branch on either in the loop).
+    #[inline(always)]
+    pub(crate) fn with_kernel<const N: usize, const FIR: bool, const BINARY: bool, R>(
+        &mut self,
+        f: impl FnOnce(&mut Kernel<'_, N, FIR, BINARY>) -> R,
+    ) -> R {
+        debug_assert!(!FIR || self.fir);
+        debug_assert!(!BINARY || self.is_binary_undithered());
+        let mut k = Kernel {
+            s: std::array::from_fn(|i| self.s[i]),
+            c: std::array::from_fn(|i| self.c[i]),
+            bw: std::array::from_fn(|i| self.bw[i]),
+            levels: self.levels,
+            dither: self.dither,
+            gauss: &mut self.gauss,
+            errors: &mut self.errors,
+            pos: self.pos,
+        };
+        let r = f(&mut k);
+        let (s, pos) = (k.s, k.pos);
+        self.s[..N].copy_from_slice(&s);
+        self.pos = pos;
+        r
+    }
+
+    /// One tick of an NTF of any order (the kernel beyond the unrolled ones).
+    pub(crate) fn step_any_order(&mut self, u: f64) -> (f64, f64) {
         let n = self.n;
         let u = u + 0.0;
         let w = self.s[0];
@@ -330,6 +332,11 @@ impl Modulator {
             rng: Rng::from_seed(self.seed),
             spare: None,
         };
+    }
+
+    /// Whether the quantizer is binary and runs without dither (the commonest loop).
+    pub fn is_binary_undithered(&self) -> bool {
+        self.levels == 2 && self.dither == 0.0
     }
 
     /// Order of the NTF as realized (length of the filter state).
@@ -420,6 +427,67 @@ impl Modulator {
             self.errors[(self.pos + MAX_ORDER - back) % MAX_ORDER] = e;
         }
         Ok(())
+    }
+}
+
+/// The order-N error-feedback loop on local copies of a [`Modulator`]'s state
+/// ([`Modulator::with_kernel`]).
+pub(crate) struct Kernel<'a, const N: usize, const FIR: bool, const BINARY: bool> {
+    s: [f64; N],
+    c: [f64; N],
+    bw: [f64; N],
+    levels: u32,
+    dither: f64,
+    gauss: &'a mut Gauss,
+    errors: &'a mut [f64; MAX_ORDER],
+    pos: usize,
+}
+
+impl<const N: usize, const FIR: bool, const BINARY: bool> Kernel<'_, N, FIR, BINARY> {
+    /// One tick: (q, y) as [`Modulator::tick`].
+    #[inline(always)]
+    pub(crate) fn tick(&mut self, u: f64) -> (f64, f64) {
+        // u + 0.0 turns −0 into +0 (off the critical path), so y is never −0 and its sign bit
+        // is exactly DELSIG's test y >= 0.
+        let u = u + 0.0;
+        let w = if N > 0 { self.s[0] } else { 0.0 };
+        let y = u + w;
+        let yq = if !BINARY && self.dither > 0.0 {
+            y + self.dither_sample()
+        } else {
+            y
+        };
+        // s[N] is 0: the last state takes no successor.
+        let next = |s: &[f64; N], i: usize| if i + 1 < N { s[i + 1] } else { 0.0 };
+        // For an FIR NTF b = c exactly (c = b − 0).
+        let b = |k: &Self, i: usize| if FIR { k.c[i] } else { k.bw[i] };
+        let q = if BINARY || self.levels == 2 {
+            // Binary: q = copysign(1, y) (bit operations, no compare or branch on the
+            // tick-to-tick chain: the bitstream is noise, a branch would mispredict half the
+            // time); update t + c·q, t = (s' − c·u) − b·w with the u terms first so that only
+            // the ·w product and c·q are on the chain. (c·q as c with y's sign bit flipped in
+            // is exact too, but compilers move that bit through an integer register: slower.)
+            let q = 1f64.copysign(yq);
+            for i in 0..N {
+                let t = (next(&self.s, i) - self.c[i] * u) - b(self, i) * w;
+                self.s[i] = t + self.c[i] * q;
+            }
+            q
+        } else {
+            let q = quantize(yq, self.levels);
+            for i in 0..N {
+                self.s[i] = ((next(&self.s, i) - self.c[i] * u) - b(self, i) * w) + self.c[i] * q;
+            }
+            q
+        };
+        self.errors[self.pos % MAX_ORDER] = q - y;
+        self.pos = self.pos.wrapping_add(1);
+        (q, y)
+    }
+
+    #[inline(never)]
+    fn dither_sample(&mut self) -> f64 {
+        self.dither * self.gauss.next()
     }
 }
 

@@ -8,6 +8,7 @@ use deltasigma::clock::{TickClock, TICK_TOLERANCE};
 use deltasigma::design::{check_slip, DesignInputs};
 use deltasigma::leg::{Leg, OverloadWatch, RecentChanges};
 use deltasigma::modulator::{quantize, Modulator};
+use deltasigma::run::{ChangedAt, Held, TickIo, Totals, RUN_TICKS};
 use deltasigma::{impulse_l1_norm, noise, Ntf};
 use drive_math::{admittance, bilinear};
 use fmi_export::{num, BlockPorts, CoSimModel, Context, StateReader, StateWriter};
@@ -60,6 +61,8 @@ pub struct DeltaSigmaModulator {
     /// The design parameters when the NTF in force was designed: a tunable one set since,
     /// that the design does not use, is reported as having no effect.
     applied: Design,
+    /// Where a step's runs write the ticks of level changes (kept: no allocation per step).
+    scratch: Box<ChangedAt>,
 }
 
 /// Bound on the work of one fmi2DoStep, so that an absurd step size fails instead of hanging.
@@ -199,6 +202,7 @@ impl CoSimModel for DeltaSigmaModulator {
             elapsed: 0.0,
             blocks: BlockPorts::new(md::BLOCKS.ports),
             applied: Design::default(),
+            scratch: Box::new([0; RUN_TICKS]),
         }
     }
 
@@ -464,75 +468,73 @@ impl CoSimModel for DeltaSigmaModulator {
             next_tick: self.next_tick,
         }
         .step(t - ctx.start_time, t + h - ctx.start_time);
-        let end = step.end;
-        let scale = (self.levels - 1) as f64;
-        let u = self.v_ref / self.v_full_scale * scale;
+        let first = self.next_tick;
+        let count = step.count() as usize;
+        let (v_full_scale, scale) = (self.v_full_scale, (self.levels - 1) as f64);
+        let level_before = self.leg.level;
+        let mut totals = Totals {
+            // The first tick ever has no predecessor: NaN compares unequal, discounted below.
+            last: if first == 0 { f64::NAN } else { level_before },
+            sum: 0.0,
+            changes: 0,
+            y_peak: self.watch.peak,
+        };
+        let mut span = Span {
+            modulator: m,
+            first,
+            // Only the changes of the last `window` ticks can count for switching_rate_recent.
+            record_from: step.end.saturating_sub(window).saturating_sub(first) as usize,
+            bound: self.watch.bound,
+            scratch: &mut self.scratch,
+            recent: &mut self.leg.recent,
+        };
         // With N > 1 (check_step: exactly N ticks) tick j of the step takes v_ref_block[j].
         let block = self.blocks.samples() > 1;
         let [v_ref_block, v_out_block] =
             self.blocks.disjoint_mut([vr::V_REF_BLOCK, vr::V_OUT_BLOCK]);
-        let first = self.next_tick;
-        let level_before = self.leg.level;
-        // The first tick ever has no predecessor: NaN compares unequal, and is discounted below.
-        let mut prev = if first == 0 { f64::NAN } else { level_before };
-        let (mut sum, mut switches) = (0.0, 0u64);
-        let mut y_peak = self.watch.peak;
-        let y_bound = self.watch.bound;
-        // Only the changes of the last `window` ticks can count for switching_rate_recent.
-        let recent_from = end.saturating_sub(window);
-        while self.next_tick < end {
-            let j = (self.next_tick - first) as usize;
-            let (q, y) = if block {
-                m.tick(v_ref_block[j] / self.v_full_scale * scale)
+        let overload = if block {
+            let (v_ref, v_out) = (&v_ref_block[..count], &mut v_out_block[..count]);
+            let units = (v_full_scale, scale);
+            if scale == 1.0 {
+                BlockIo::<true>::run(v_ref, v_out, units, &mut span, &mut totals)
             } else {
-                m.tick(u)
-            };
-            if block {
-                v_out_block[j] = q * self.v_full_scale / scale;
+                BlockIo::<false>::run(v_ref, v_out, units, &mut span, &mut totals)
             }
-            if q != prev && self.next_tick > 0 && self.next_tick >= recent_from {
-                self.leg.recent.push(self.next_tick);
-            }
-            switches += (q != prev) as u64;
-            prev = q;
-            sum += q;
-            self.next_tick += 1;
-            let ya = y.abs();
-            if ya > y_peak {
-                y_peak = ya;
-            }
-            if ya > y_bound {
-                // Documented recovery: restart the loop filter from rest, as ΔΣ hardware does
-                // on overload, so the state never diverges.
-                m.reset();
-                if !self.watch.overloaded {
-                    self.watch.overloaded = true;
-                    ctx.warning(&format!(
-                        "overload at t = {} s: |y| = {} exceeds the stability bound {:.3} (v_ref = {} V); the loop filter is reset on each overload",
-                        num(ctx.start_time + (self.next_tick - 1) as f64 / fs),
-                        num(ya),
-                        y_bound,
-                        num(if block { v_ref_block[j] } else { self.v_ref })
-                    ));
-                }
+        } else {
+            span.run(
+                count,
+                &mut Held(self.v_ref / v_full_scale * scale),
+                &mut totals,
+            )
+        };
+        self.next_tick = first + count as u64;
+        if let Some((j, ya)) = overload {
+            if !self.watch.overloaded {
+                self.watch.overloaded = true;
+                ctx.warning(&format!(
+                    "overload at t = {} s: |y| = {} exceeds the stability bound {:.3} (v_ref = {} V); the loop filter is reset on each overload",
+                    num(ctx.start_time + (first + j as u64) as f64 / fs),
+                    num(ya),
+                    self.watch.bound,
+                    num(if block { v_ref_block[j] } else { self.v_ref })
+                ));
             }
         }
-        let ticks = self.next_tick - first;
         self.leg.recent.trim(self.next_tick, window);
-        self.watch.peak = y_peak;
+        self.watch.peak = totals.y_peak;
         self.elapsed = t + h - ctx.start_time;
-        if ticks == 0 {
+        if count == 0 {
             // No tick in the step: the level in force holds throughout.
-            self.v_out_avg = self.leg.level * self.v_full_scale / scale;
+            self.v_out_avg = self.leg.level * v_full_scale / scale;
             v_out_block[0] = self.v_out_avg;
             return Ok(());
         }
-        if first == 0 {
-            switches -= 1;
-        }
+        let switches = totals.changes - (first == 0) as u64;
         self.leg.switch_count += switches;
-        self.leg.level = prev;
-        self.v_out_avg = step.average(level_before, sum, prev, ticks) * self.v_full_scale / scale;
+        self.leg.level = totals.last;
+        self.v_out_avg = step.average(level_before, totals.sum, totals.last, count as u64)
+            * v_full_scale
+            / scale;
         if !block {
             v_out_block[0] = self.v_out_avg;
         }
@@ -599,6 +601,101 @@ impl CoSimModel for DeltaSigmaModulator {
         }
         self.applied = self.design.clone();
         Ok(())
+    }
+}
+
+/// The ticks of one step as the modulator runs them: from the step's first tick, the level
+/// changes recorded from `record_from` on (for `switching_rate_recent`), the loop filter reset
+/// on every overload (the documented recovery, as ΔΣ hardware restarts from rest, so the state
+/// never diverges).
+struct Span<'a> {
+    modulator: &'a mut Modulator,
+    first: u64,
+    record_from: usize,
+    bound: f64,
+    scratch: &'a mut ChangedAt,
+    recent: &'a mut RecentChanges,
+}
+
+impl Span<'_> {
+    /// Runs `count` ticks through `io`; the first overload (tick offset, |y|) if any.
+    fn run<T: TickIo>(
+        &mut self,
+        count: usize,
+        io: &mut T,
+        totals: &mut Totals,
+    ) -> Option<(usize, f64)> {
+        let mut overload = None;
+        let mut j = 0;
+        while j < count {
+            let end = (j + RUN_TICKS).min(count);
+            let ran = self
+                .modulator
+                .run(j, end, io, totals, self.bound, self.scratch);
+            // Tick 0 has no predecessor: not a change (its offset is 0 in the step from 0).
+            let skip = (self.first == 0 && ran.recorded > 0 && self.scratch[0] == 0) as usize;
+            let from = self.record_from as u64;
+            self.recent
+                .extend(self.first, &self.scratch[skip..ran.recorded], from);
+            if let Some(ya) = ran.overload {
+                self.modulator.reset();
+                overload.get_or_insert((ran.next - 1, ya));
+            }
+            j = ran.next;
+        }
+        overload
+    }
+}
+
+/// Block ports as a run's input and output: tick j reads v_ref_block[j], writes v_out_block[j].
+/// UNIT: two levels, scale = 1, where multiplying and dividing by it are exact no-ops (an
+/// operation per tick saved each way).
+struct BlockIo<'a, const UNIT: bool> {
+    v_ref: &'a [f64],
+    v_out: &'a mut [f64],
+    v_full_scale: f64,
+    scale: f64,
+}
+
+impl<const UNIT: bool> BlockIo<'_, UNIT> {
+    /// The step's ticks through the block ports, (v_full_scale, scale) their units.
+    fn run(
+        v_ref: &[f64],
+        v_out: &mut [f64],
+        (v_full_scale, scale): (f64, f64),
+        span: &mut Span,
+        totals: &mut Totals,
+    ) -> Option<(usize, f64)> {
+        let count = v_ref.len();
+        let mut io = BlockIo::<UNIT> {
+            v_ref,
+            v_out,
+            v_full_scale,
+            scale,
+        };
+        span.run(count, &mut io, totals)
+    }
+}
+
+impl<const UNIT: bool> TickIo for BlockIo<'_, UNIT> {
+    fn ticks(&self) -> usize {
+        self.v_ref.len().min(self.v_out.len())
+    }
+    #[inline(always)]
+    fn input(&self, j: usize) -> f64 {
+        if UNIT {
+            self.v_ref[j] / self.v_full_scale
+        } else {
+            self.v_ref[j] / self.v_full_scale * self.scale
+        }
+    }
+    #[inline(always)]
+    fn output(&mut self, j: usize, q: f64) {
+        self.v_out[j] = if UNIT {
+            q * self.v_full_scale
+        } else {
+            q * self.v_full_scale / self.scale
+        };
     }
 }
 
