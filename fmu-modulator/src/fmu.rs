@@ -63,6 +63,8 @@ pub struct DeltaSigmaModulator {
     applied: Design,
     /// Where a step's runs write the ticks of level changes (kept: no allocation per step).
     scratch: Box<ChangedAt>,
+    /// `recent_window()` for (fs, eval_frequency): computed when they change, not per step.
+    window: ((f64, f64), u64),
 }
 
 /// Bound on the work of one fmi2DoStep, so that an absurd step size fails instead of hanging.
@@ -203,6 +205,7 @@ impl CoSimModel for DeltaSigmaModulator {
             blocks: BlockPorts::new(md::BLOCKS.ports),
             applied: Design::default(),
             scratch: Box::new([0; RUN_TICKS]),
+            window: ((f64::NAN, f64::NAN), 0),
         }
     }
 
@@ -456,7 +459,11 @@ impl CoSimModel for DeltaSigmaModulator {
 
     fn do_step(&mut self, ctx: &Context, t: f64, h: f64) -> Result<(), String> {
         // check_step ran just before (the layer calls it first).
-        let window = self.recent_window();
+        let d = &self.design.ctx;
+        if self.window.0 != (d.fs, d.eval_frequency) {
+            self.window = ((d.fs, d.eval_frequency), self.recent_window());
+        }
+        let window = self.window.1;
         let Some(m) = self.modulator.as_mut() else {
             return Err("not initialized".into());
         };

@@ -220,6 +220,7 @@ const ME_READABLE: Phases = Phases::of(&[
 
 /// THE table: the phases in which `op` may be called through `version`'s `interface`. A call
 /// in any other phase is refused with fmi2Error/fmi3Error and a log, and changes nothing.
+#[inline]
 pub const fn allowed(version: FmiVersion, interface: Interface, op: Op) -> Phases {
     match interface {
         Interface::CoSimulation => allowed_co_simulation(version, op),
@@ -229,6 +230,7 @@ pub const fn allowed(version: FmiVersion, interface: Interface, op: Op) -> Phase
 
 /// Model Exchange (FMI 2.0 §3.2.3, FMI 3.0 §3.2, as the Reference FMUs encode them): the calls
 /// common to both interfaces as in Co-Simulation, but for the states that replace steps.
+#[inline]
 const fn allowed_model_exchange(version: FmiVersion, op: Op) -> Phases {
     use FmiVersion::{Fmi2, Fmi3};
     match (version, op) {
@@ -278,6 +280,7 @@ const fn allowed_model_exchange(version: FmiVersion, op: Op) -> Phases {
     }
 }
 
+#[inline]
 const fn allowed_co_simulation(version: FmiVersion, op: Op) -> Phases {
     match (version, op) {
         (_, Op::Instantiate | Op::FreeInstance | Op::SetDebugLogging | Op::Reset) => Phases::ALL,
