@@ -1,7 +1,10 @@
 """Wall-clock benchmarks of the Python side (`scripts/bench` runs this after the Rust bench):
 
   table2_fmpy_blocks_s     Table II (12 cells + 3 references) through fmpy, FMI 3.0 FMUs in
-                           steps of 1000 ticks (block ports), one process
+                           steps of 1000 ticks (block ports), one process, as a fresh master:
+                           the FMUs extracted and instantiated again
+  table2_fmpy_blocks_warm_s  the same run again in the same process (extraction and instances
+                           reused, as a script that runs the study more than once)
   table2_fmpy_one_tick_s   the same, FMI 2.0 FMUs one tick per fmi2DoStep, 2 processes
   table2_pydsm_s           the paper authors' monolithic pipeline on the same cells: pydsm's
                            simulateDSM on each FMU NTF, scipy.signal.lfilter through Ŷ(z)
@@ -32,7 +35,9 @@ from . import pwm, tables, three_phase
 from .fmu import ROOT, fmu_file, open_fmu
 from .paper import AMPLITUDE, DESIGNS, FREQUENCY, K_START, N_STEPS, SLIPS, H, snr_db
 
-TARGETS = {"table2_fmpy_blocks_s": 0.3, "three_phase_fmpy_blocks_s": 4.0, "sweep_100_cells_s": 6.0}
+TARGETS = {"three_phase_fmpy_blocks_s": 1.5, "sweep_100_cells_s": 3.0}
+#: lower bounds: how many times faster than the monolithic pipeline Table II runs through fmpy
+RATIO_TARGETS = {"table2_fmpy_blocks_s": 2.5, "table2_fmpy_blocks_warm_s": 2.5}
 SWEEP_100 = ["--ntf", "delsig,motor_fir", "--order", "3,4,5,6", "--h-inf", "1.3,1.5", "--fir-order", "8,16",
              "--design-slip", "0.043,0.2,0.6", "--slip", "0.043,0.1,0.2,0.4,0.6", "--workers", "2"]
 
@@ -103,10 +108,11 @@ def sweep_100():
         shutil.rmtree(out, ignore_errors=True)
 
 
-def timed(fn, runs):
+def timed(fn, runs, fresh=True):
     walls = []
     for _ in range(runs):
-        open_fmu.cache_clear()          # a fresh master: extract the FMUs again
+        if fresh:
+            open_fmu.cache_clear()      # a fresh master: extract the FMUs again
         t0 = time.perf_counter()
         fn()
         walls.append(time.perf_counter() - t0)
@@ -122,6 +128,7 @@ def main(argv=None):
     ntfs = fmu_ntfs()
     results = {
         "table2_fmpy_blocks_s": timed(table2_blocks, runs),
+        "table2_fmpy_blocks_warm_s": timed(table2_blocks, runs, fresh=False),
         "table2_fmpy_one_tick_s": timed(table2_one_tick, 1),
         "table2_pydsm_s": timed(lambda: table2_pydsm(ntfs), runs),
         "three_phase_fmpy_blocks_s": timed(three_phase_blocks, 1 if args.quick else 2),
@@ -137,8 +144,11 @@ def main(argv=None):
         verdict = "" if target is None else ("MET" if med[k] <= target else "MISSED")
         print(f"{k:<28} {med[k]:9.3f} {min(v):8.3f}…{max(v):<8.3f} {len(v):4d} "
               f"{'' if target is None else f'≤ {target:g}':>8} {verdict}")
-    print(f"ratios: one tick / blocks {med['table2_fmpy_one_tick_s'] / med['table2_fmpy_blocks_s']:.1f}, "
-          f"pydsm / blocks {med['table2_pydsm_s'] / med['table2_fmpy_blocks_s']:.2f}")
+    print(f"ratio one tick / blocks {med['table2_fmpy_one_tick_s'] / med['table2_fmpy_blocks_s']:.1f}")
+    for k, target in RATIO_TARGETS.items():
+        ratio = med["table2_pydsm_s"] / med[k]
+        med[f"pydsm_over_{k}"] = ratio
+        print(f"ratio pydsm / {k}: {ratio:.2f} (target ≥ {target:g}) {'MET' if ratio >= target else 'MISSED'}")
     print(json.dumps({k: round(x, 4) for k, x in med.items()}))
     return 0
 

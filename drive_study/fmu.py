@@ -15,8 +15,11 @@ import functools
 import os
 import pathlib
 import shutil
+import tempfile
+import zipfile
 
-from fmpy import extract, read_model_description
+import fmpy
+from fmpy import read_model_description
 from fmpy.fmi2 import FMU2Model, FMU2Slave, fmi2Real, fmi2ValueReference
 from fmpy.fmi3 import FMU3Model, FMU3Slave, fmi3Float64, fmi3ValueReference
 
@@ -58,7 +61,7 @@ class FmuFile:
     def __init__(self, path):
         self.path = str(path)
         self.md = read_model_description(self.path)
-        self.unzipdir = extract(self.path)
+        self.unzipdir = extract_for_this_platform(self.path)
         self.vars = {v.name: v for v in self.md.modelVariables}
         self.vr = {n: v.valueReference for n, v in self.vars.items()}
         self.selectors = read_selectors(self.path)
@@ -280,6 +283,18 @@ def get_values(fmu, fmu_file, *names):
         for k, value in zip(ks, getters[kind]([fmu_file.vr[names[k]] for k in ks])):
             out[k] = _CONVERT[kind](value)
     return out
+
+
+def extract_for_this_platform(path):
+    """Unzips what an instance on this machine loads: the model description, this platform's
+    binaries (FMI 2.0 or 3.0 folder name) and the resources; not the other platforms'
+    binaries, the documentation or the icons (most of the archive, and of the time to unzip)."""
+    wanted = ("modelDescription.xml", f"binaries/{fmpy.platform}/", f"binaries/{fmpy.platform_tuple}/",
+              "resources/")
+    unzipdir = tempfile.mkdtemp(prefix="fmu-")
+    with zipfile.ZipFile(path) as z:
+        z.extractall(unzipdir, [n for n in z.namelist() if n.startswith(wanted)])
+    return unzipdir
 
 
 @functools.lru_cache(maxsize=None)

@@ -152,10 +152,19 @@ def fed_block_loop(mod, mod_file, fed, motor_file, n_steps, n, h=H):
     modulator -> v_out_block (the level of each tick) -> v_a_block -> motor -> i_a_block. The
     same per-tick levels and currents as fed_loop. A failing call raises FMICallException with
     `.instance` as fed_loop."""
+    currents, levels = fed_block_loop_many(mod, mod_file, [fed], motor_file, n_steps, n, h)
+    return currents[0], levels
+
+
+def fed_block_loop_many(mod, mod_file, feds, motor_file, n_steps, n, h=H):
+    """fed_block_loop with one modulator driving several motors (`feds`, e.g. one per slip):
+    the modulator does not see the motors, so each motor's currents are those of a run of its
+    own with the same modulator. Returns (the currents of each motor, the levels)."""
     v = reference_voltages(n_steps, h)
     m_in, m_out = BlockPort(mod, mod_file, n, "v_ref_block"), BlockPort(mod, mod_file, n, "v_out_block")
-    f_in, f_out = BlockPort(fed, motor_file, n, "v_a_block"), BlockPort(fed, motor_file, n, "i_a_block")
-    i, levels = np.empty(n_steps), np.empty(n_steps)
+    ports = [(fed, BlockPort(fed, motor_file, n, "v_a_block"), BlockPort(fed, motor_file, n, "i_a_block"))
+             for fed in feds]
+    currents, levels = [np.empty(n_steps) for _ in feds], np.empty(n_steps)
     instance = "modulator"
     try:
         for b in range(_blocks(n_steps, n)):
@@ -165,13 +174,14 @@ def fed_block_loop(mod, mod_file, fed, motor_file, n_steps, n, h=H):
             mod.doStep(t, n * h)
             m_out.get(levels[k0:k0 + n])
             instance = "fed motor"
-            f_in.set(levels[k0:k0 + n])
-            fed.doStep(t, n * h)
-            f_out.get(i[k0:k0 + n])
+            for (fed, f_in, f_out), i in zip(ports, currents):
+                f_in.set(levels[k0:k0 + n])
+                fed.doStep(t, n * h)
+                f_out.get(i[k0:k0 + n])
     except FMICallException as exc:
         exc.instance = instance
         raise
-    return i, levels
+    return currents, levels
 
 
 def modulator_status(mod, mod_file):
@@ -225,12 +235,33 @@ def table2_cell(design, slip, modulator_path=MODULATOR_FMU, motor_path=MOTOR_FMU
     return snr_db(i, simulate_ideal(motor_path, slip, n_steps, samples_per_step))
 
 
+def simulate_design(modulator_path, motor_path, design_params, slips, n_steps, samples_per_step):
+    """simulate_fed for every slip of `slips` with one modulator run on blocks (FMI 3.0 FMUs): one
+    linearized motor per slip on the same levels. Returns [(i_a_avg, v_out, status) per slip]."""
+    mod_file, motor_file = open_fmu(str(modulator_path)), open_fmu(str(motor_path))
+    mod = mod_file.reused("modulator", design_params, samples_per_step=samples_per_step)
+    feds = []
+    try:
+        for j, slip in enumerate(slips):
+            feds.append(motor_file.reused(f"fed{j}", {**LINEARIZED, "slip": slip},
+                                          samples_per_step=samples_per_step))
+        currents, v = fed_block_loop_many(mod, mod_file, feds, motor_file, n_steps, samples_per_step)
+        status = modulator_status(mod, mod_file)
+    finally:
+        release(mod)
+        for fed in feds:
+            release(fed)
+    return [(i, v, status) for i in currents]
+
+
 def _task(args):
     """One unit of work for the pool: ('ideal', j) or ('cell', i, j)."""
     kind, modulator_path, motor_path, idx, n_steps, samples_per_step = args
     t0 = time.perf_counter()
     if kind == "ideal":
         out = simulate_ideal(motor_path, SLIPS[idx[0]], n_steps, samples_per_step)
+    elif kind == "design":
+        out = simulate_design(modulator_path, motor_path, DESIGNS[idx[0]][2], SLIPS, n_steps, samples_per_step)
     else:
         i, j = idx
         out = simulate_fed(modulator_path, motor_path, DESIGNS[i][2], SLIPS[j], n_steps, samples_per_step)
@@ -245,9 +276,15 @@ def table2(modulator_path=MODULATOR_FMU, motor_path=MOTOR_FMU, processes=2, n_st
     modulator_path, motor_path = str(modulator_path), str(motor_path)
     open_fmu(modulator_path), open_fmu(motor_path)  # extract once, before forking
     tasks = [("ideal", modulator_path, motor_path, (j,), n_steps, samples_per_step) for j in range(len(SLIPS))]
-    tasks += [("cell", modulator_path, motor_path, (i, j), n_steps, samples_per_step)
-              for i in range(len(DESIGNS)) for j in range(len(SLIPS))]
-    weight = {"ideal": 0.5, "cell": 1.0}  # the ideal run steps one FMU instead of two
+    if samples_per_step is None:
+        tasks += [("cell", modulator_path, motor_path, (i, j), n_steps, samples_per_step)
+                  for i in range(len(DESIGNS)) for j in range(len(SLIPS))]
+    else:
+        # On blocks a design's modulator runs once for its three cells (one motor per slip).
+        tasks += [("design", modulator_path, motor_path, (i,), n_steps, samples_per_step)
+                  for i in range(len(DESIGNS))]
+    # the ideal run steps one FMU where a cell steps two
+    weight = {"ideal": 0.5, "cell": 1.0, "design": 1.0 + len(SLIPS) / 2}
     total_w = sum(weight[t[0]] for t in tasks)
 
     i_ref, i_fed, status, cell_time, ideal_time, traces = {}, {}, {}, {}, {}, {}
@@ -266,6 +303,13 @@ def table2(modulator_path=MODULATOR_FMU, motor_path=MOTOR_FMU, processes=2, n_st
                 i_ref[idx[0]] = out
                 ideal_time[idx[0]] = dt
                 what = f"ideal reference motor, σ={SLIPS[idx[0]]}"
+            elif kind == "design":
+                for j, cell in enumerate(out):
+                    i_fed[idx[0], j], status[idx[0], j] = cell[0], cell[2]
+                    if (idx[0], j) in keep_traces:
+                        traces[idx[0], j] = {"i": cell[0], "v": cell[1]}
+                    cell_time[idx[0], j] = dt / len(out)     # the shared run's time, per cell
+                what = f"{DESIGNS[idx[0]][0]} @ every σ"
             else:
                 i_fed[idx], status[idx] = out[0], out[2]
                 if idx in keep_traces:

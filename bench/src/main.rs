@@ -193,6 +193,75 @@ fn modulator_ticks_in_one_step(lib: &Library, design: Design, ticks: u64, reps: 
     s
 }
 
+/// An FMI 3.0 instance with `samples_per_step` (value reference `sps`) = n, in Instantiated.
+fn block_instance<'a>(
+    lib: &'a fmi3::Library,
+    token: &str,
+    sps: u32,
+    n: usize,
+) -> fmi3::Instance<'a> {
+    let (inst, log) = lib.instantiate("blocks", token, false);
+    let inst = inst.unwrap_or_else(|| panic!("instance: {:?}", log.lock().unwrap()));
+    assert_eq!(inst.enter_configuration_mode(), OK);
+    assert_eq!(inst.set_uint64(&[sps], &[n as u64]), OK);
+    assert_eq!(inst.exit_configuration_mode(), OK);
+    inst
+}
+
+/// One block step through the raw C ABI (no allocation): fmi3SetFloat64(`vin`, `values`),
+/// fmi3DoStep(t, h), fmi3GetFloat64(`vout`, `out`); the statuses or'ed.
+fn block_step(
+    inst: &fmi3::Instance,
+    vin: &[u32],
+    values: &[f64],
+    t: f64,
+    h: f64,
+    vout: &[u32],
+    out: &mut [f64],
+) -> i32 {
+    let f = inst.f();
+    let (mut event, mut terminate, mut early, mut last) = (0u8, 0u8, 0u8, 0.0);
+    // SAFETY: live instance, arrays of the lengths passed, valid output pointers.
+    unsafe {
+        (f.set_float64)(
+            inst.c,
+            vin.as_ptr(),
+            vin.len(),
+            values.as_ptr(),
+            values.len(),
+        ) | (f.do_step)(
+            inst.c,
+            t,
+            h,
+            1,
+            &mut event,
+            &mut terminate,
+            &mut early,
+            &mut last,
+        ) | (f.get_float64)(
+            inst.c,
+            vout.as_ptr(),
+            vout.len(),
+            out.as_mut_ptr(),
+            out.len(),
+        )
+    }
+}
+
+/// ns per tick of `step(k)` (block step k of n ticks) over 10⁵ ticks, `reps` samples.
+fn time_blocks(reps: usize, n: usize, mut step: impl FnMut(usize)) -> Vec<f64> {
+    let steps = 100_000 / n;
+    let mut k = 0usize;
+    sample(reps, || {
+        let t0 = Instant::now();
+        for _ in 0..steps {
+            step(k);
+            k += 1;
+        }
+        t0.elapsed().as_secs_f64() * 1e9 / (steps * n) as f64
+    })
+}
+
 /// ns per tick in FMI 3.0 block steps of `n` ticks (samples_per_step = n): per step
 /// fmi3SetFloat64(v_ref_block) + fmi3DoStep + fmi3GetFloat64(v_out_block), over 10⁵ ticks, the
 /// 50 Hz reference precomputed.
@@ -202,14 +271,7 @@ fn modulator_ticks_in_blocks(
     n: usize,
     reps: usize,
 ) -> Vec<f64> {
-    let (inst, log) = lib.instantiate("dsm", dsm::INSTANTIATION_TOKEN, false);
-    let inst = inst.unwrap_or_else(|| panic!("modulator instance: {:?}", log.lock().unwrap()));
-    assert_eq!(inst.enter_configuration_mode(), OK);
-    assert_eq!(
-        inst.set_uint64(&[dsm::vr::SAMPLES_PER_STEP], &[n as u64]),
-        OK
-    );
-    assert_eq!(inst.exit_configuration_mode(), OK);
+    let inst = block_instance(lib, dsm::INSTANTIATION_TOKEN, dsm::vr::SAMPLES_PER_STEP, n);
     configure_with(
         |vr, x| inst.set_integer(vr, x),
         |vr, x| inst.set_real(vr, x),
@@ -222,35 +284,20 @@ fn modulator_ticks_in_blocks(
         .map(|k| 190.0 * (2.0 * PI * 50.0 * k as f64 * H).sin())
         .collect();
     let mut v_out = vec![0.0; n];
-    let (set, get, step) = (inst.f().set_float64, inst.f().get_float64, inst.f().do_step);
-    let steps = 100_000 / n;
     let h = n as f64 * H;
-    let mut k = 0usize;
-    sample(reps, || {
-        let t0 = Instant::now();
-        for _ in 0..steps {
-            let r = &v_ref[(k * n) % period..][..n];
-            let (mut event, mut terminate, mut early, mut last) = (0u8, 0u8, 0u8, 0.0);
-            // SAFETY: live instance, arrays of n values, valid output pointers.
-            let s = unsafe {
-                set(inst.c, &dsm::vr::V_REF_BLOCK, 1, r.as_ptr(), n)
-                    | step(
-                        inst.c,
-                        k as f64 * h,
-                        h,
-                        1,
-                        &mut event,
-                        &mut terminate,
-                        &mut early,
-                        &mut last,
-                    )
-                    | get(inst.c, &dsm::vr::V_OUT_BLOCK, 1, v_out.as_mut_ptr(), n)
-            };
-            debug_assert_eq!(s, OK);
-            black_box((s, &v_out));
-            k += 1;
-        }
-        t0.elapsed().as_secs_f64() * 1e9 / (steps * n) as f64
+    time_blocks(reps, n, |k| {
+        let r = &v_ref[(k * n) % period..][..n];
+        let s = block_step(
+            &inst,
+            &[dsm::vr::V_REF_BLOCK],
+            r,
+            k as f64 * h,
+            h,
+            &[dsm::vr::V_OUT_BLOCK],
+            &mut v_out,
+        );
+        debug_assert_eq!(s, OK);
+        black_box((s, &v_out));
     })
 }
 
@@ -318,6 +365,55 @@ fn motor_steps(lib: &Library, model: i32, with_set: bool, steps: usize, reps: us
     let i = p.get(motor::vr::I_A);
     assert!(i.is_finite(), "motor current not finite");
     s
+}
+
+/// ns per sub-interval of the motor in FMI 3.0 block steps of `n` (v_a..c_block set, doStep,
+/// i_a..c_block read), over 10⁵ sub-intervals of 10 µs.
+fn motor_block_steps(lib: &fmi3::Library, model: i32, n: usize, reps: usize) -> Vec<f64> {
+    let inst = block_instance(
+        lib,
+        motor::INSTANTIATION_TOKEN,
+        motor::vr::SAMPLES_PER_STEP,
+        n,
+    );
+    assert_eq!(inst.set_integer(&[motor::vr::MODEL], &[model]), OK);
+    if model == motor::motormodel::LINEARIZED {
+        assert_eq!(inst.set_real(&[motor::vr::SLIP], &[0.043]), OK);
+    }
+    inst.setup(0.0);
+    assert_eq!((inst.enter_init(), inst.exit_init()), (OK, OK));
+    let period = 2000;
+    let v: Vec<f64> = [0.0, -2.0 * PI / 3.0, 2.0 * PI / 3.0]
+        .iter()
+        .flat_map(|ph| {
+            (0..period + n).map(move |k| 190.0 * (2.0 * PI * 50.0 * k as f64 * H + ph).sin())
+        })
+        .collect();
+    let (vin, iout) = (
+        [
+            motor::vr::V_A_BLOCK,
+            motor::vr::V_B_BLOCK,
+            motor::vr::V_C_BLOCK,
+        ],
+        [
+            motor::vr::I_A_BLOCK,
+            motor::vr::I_B_BLOCK,
+            motor::vr::I_C_BLOCK,
+        ],
+    );
+    let mut block = vec![0.0; 3 * n];
+    let mut i = vec![0.0; 3 * n];
+    let h = n as f64 * H;
+    time_blocks(reps, n, |k| {
+        let at = (k * n) % period;
+        for ph in 0..3 {
+            let from = ph * (period + n) + at;
+            block[ph * n..(ph + 1) * n].copy_from_slice(&v[from..from + n]);
+        }
+        let s = block_step(&inst, &vin, &block, k as f64 * h, h, &iout, &mut i);
+        debug_assert_eq!(s, OK);
+        black_box((s, &i));
+    })
 }
 
 /// Seconds for fmi2Instantiate + parameters + fmi2SetupExperiment + fmi2EnterInitializationMode
@@ -592,6 +688,27 @@ fn main() {
         "ns",
         None,
     );
+    let mot_lib3 = fmi3::Library::load(&mot_path).expect("load motor (FMI 3.0)");
+    for (key, label, model) in [
+        (
+            "motor_linearized_ns_per_block_step",
+            "motor linearized, ns/sub-step in 1000-step blocks (set+doStep+get)",
+            motor::motormodel::LINEARIZED,
+        ),
+        (
+            "motor_nonlinear_ns_per_block_step",
+            "motor nonlinear, ns/sub-step in 1000-step blocks (set+doStep+get)",
+            motor::motormodel::NONLINEAR,
+        ),
+    ] {
+        push(
+            key,
+            label,
+            &|| motor_block_steps(&mot_lib3, model, 1000, block_reps),
+            "ns",
+            None,
+        );
+    }
     push(
         "motor_linearized_ns_per_step",
         "motor linearized, set v_abc+doStep(10 µs)",

@@ -193,15 +193,6 @@ impl InductionMotor {
             }
         }
     }
-
-    /// The speed and torque of the simulator's state now (inside a block step, where the
-    /// scalar outputs are not updated) into element j of the mechanical blocks.
-    fn record_mechanics(&mut self, j: usize) {
-        if let Some(sim) = &self.sim {
-            let o = sim_outputs(sim, &self.params, self.slip, self.f_supply);
-            self.put_mechanics(Some(j), o.w_m, o.torque);
-        }
-    }
 }
 
 /// The instantaneous outputs of a simulator's state.
@@ -215,28 +206,45 @@ struct SimOutputs {
 
 fn sim_outputs(sim: &Sim, params: &MotorParams, slip: f64, f_supply: f64) -> SimOutputs {
     match sim {
-        Sim::Nonlinear(m) => {
-            let s = m.state();
-            SimOutputs {
-                i_abc: m.i_abc(),
-                i_s: [s[0], s[1]],
-                i_r: [s[2], s[3]],
-                w_m: s[4],
-                torque: m.torque(),
-            }
-        }
-        Sim::Linearized(m) => {
-            let i_abc = m.stator_currents();
-            let (i_s, i_r) = (clarke(i_abc), clarke(m.rotor_currents()));
-            SimOutputs {
-                i_abc,
-                i_s,
-                i_r,
-                // Constant speed at the parameter slip; torque from the dq currents as eq. (1).
-                w_m: physics::speed_at_slip(params.poles, slip, f_supply),
-                torque: physics::electromagnetic_torque(params.poles, params.elec.lm, i_s, i_r),
-            }
-        }
+        Sim::Nonlinear(m) => sim_outputs_nonlinear(m),
+        Sim::Linearized(m) => linearized_outputs(
+            m.stator_currents(),
+            m.rotor_currents(),
+            params,
+            slip,
+            f_supply,
+        ),
+    }
+}
+
+fn sim_outputs_nonlinear(m: &NonlinearMotor) -> SimOutputs {
+    let s = m.state();
+    SimOutputs {
+        i_abc: m.i_abc(),
+        i_s: [s[0], s[1]],
+        i_r: [s[2], s[3]],
+        w_m: s[4],
+        torque: m.torque(),
+    }
+}
+
+/// The outputs of a linearized motor with stator and rotor currents `i_abc`, `i_r_abc`.
+#[inline(always)]
+fn linearized_outputs(
+    i_abc: [f64; 3],
+    i_r_abc: [f64; 3],
+    params: &MotorParams,
+    slip: f64,
+    f_supply: f64,
+) -> SimOutputs {
+    let (i_s, i_r) = (clarke(i_abc), clarke(i_r_abc));
+    SimOutputs {
+        i_abc,
+        i_s,
+        i_r,
+        // Constant speed at the parameter slip; torque from the dq currents as eq. (1).
+        w_m: physics::speed_at_slip(params.poles, slip, f_supply),
+        torque: physics::electromagnetic_torque(params.poles, params.elec.lm, i_s, i_r),
     }
 }
 
@@ -605,24 +613,62 @@ impl CoSimModel for InductionMotor {
             out
         } else {
             // N sub-intervals of h/N, each with its voltages held; the step mean is the mean of
-            // the sub-interval means (equal lengths).
+            // the sub-interval means (equal lengths). The ports are looked up once per step.
             let sub = h / n as f64;
+            let (params, slip, f_supply, load) =
+                (&self.params, self.slip, self.f_supply, self.load_torque);
+            let Some(sim) = self.sim.as_mut() else {
+                return Err("not initialized".into());
+            };
+            let [va, vb, vc, ia, ib, ic, w_m, torque, slip_block] = self.blocks.disjoint_mut([
+                V_BLOCKS[0],
+                V_BLOCKS[1],
+                V_BLOCKS[2],
+                I_BLOCKS[0],
+                I_BLOCKS[1],
+                I_BLOCKS[2],
+                MECH_BLOCKS[0],
+                MECH_BLOCKS[1],
+                MECH_BLOCKS[2],
+            ]);
             let mut sum = [0.0; 3];
             let mut last = [0.0; 3];
-            for j in 0..n {
-                let v = V_BLOCKS.map(|p| self.blocks.get(p)[j]);
-                let o = match &mut self.sim {
-                    Some(Sim::Nonlinear(m)) => m.step(v, self.load_torque, sub),
-                    Some(Sim::Linearized(m)) => m.step(v, sub),
-                    None => return Err("not initialized".into()),
-                };
-                let currents = self.blocks.disjoint_mut(I_BLOCKS);
-                for ((b, s), i) in currents.into_iter().zip(&mut sum).zip(o.i_abc_avg) {
+            let mut record = |j: usize, o: StepOutput, w: f64, t: f64, sl: f64| {
+                for ((b, s), i) in [&mut *ia, &mut *ib, &mut *ic]
+                    .into_iter()
+                    .zip(&mut sum)
+                    .zip(o.i_abc_avg)
+                {
                     b[j] = i;
                     *s += i;
                 }
                 last = o.i_abc;
-                self.record_mechanics(j);
+                // The mechanics of the state now (the scalar outputs are not updated inside).
+                w_m[j] = w;
+                torque[j] = t;
+                slip_block[j] = sl;
+            };
+            let v = |j: usize| [va[j], vb[j], vc[j]];
+            match sim {
+                Sim::Nonlinear(m) => {
+                    for j in 0..n {
+                        let o = m.step(v(j), load, sub);
+                        let s = sim_outputs_nonlinear(m);
+                        let sl = physics::slip(params.poles, s.w_m, f_supply);
+                        record(j, o, s.w_m, s.torque, sl);
+                    }
+                }
+                Sim::Linearized(m) => {
+                    // The speed is the parameter slip's: one value for every sub-interval.
+                    let w = physics::speed_at_slip(params.poles, slip, f_supply);
+                    let sl = physics::slip(params.poles, w, f_supply);
+                    m.step_each(n, sub, v, |j, o, x| {
+                        let stator = [x[0][0], x[1][0], x[2][0]];
+                        let rotor = [x[0][1], x[1][1], x[2][1]];
+                        let s = linearized_outputs(stator, rotor, params, slip, f_supply);
+                        record(j, o, s.w_m, s.torque, sl)
+                    })
+                }
             }
             StepOutput {
                 i_abc: last,

@@ -78,6 +78,26 @@ pub fn ramp_discretize(a: [[f64; 2]; 2], b: [f64; 2], h: f64) -> Ramp {
     }
 }
 
+/// One ZOH step of the three phases' states `x` with voltages `v`, `inv_h` = 1/h.
+#[inline(always)]
+fn advance(z: &Zoh, inv_h: f64, x: &mut [[f64; 2]; 3], v: [f64; 3]) -> StepOutput {
+    let mut out = StepOutput {
+        i_abc: [0.0; 3],
+        i_abc_avg: [0.0; 3],
+    };
+    for ph in 0..3 {
+        let [is, ir] = x[ph];
+        let v = v[ph];
+        out.i_abc_avg[ph] =
+            (z.phi_int[0][0] * is + z.phi_int[0][1] * ir + z.gam_int[0] * v) * inv_h;
+        let n_is = z.phi[0][0] * is + z.phi[0][1] * ir + z.gam[0] * v;
+        let n_ir = z.phi[1][0] * is + z.phi[1][1] * ir + z.gam[1] * v;
+        x[ph] = [n_is, n_ir];
+        out.i_abc[ph] = n_is;
+    }
+    out
+}
+
 /// Three independent phases of the linearized admittance, states [i_s, i_r] per phase.
 #[derive(Clone, Debug)]
 pub struct LinearizedMotor {
@@ -130,30 +150,41 @@ impl LinearizedMotor {
                 i_abc_avg: i,
             };
         }
-        let z = match self.zoh {
+        let z = self.zoh_for(h);
+        advance(&z, 1.0 / h, &mut self.x, v_abc)
+    }
+
+    /// `n` steps of `h` > 0 as [`LinearizedMotor::step`], step j with the voltages `v(j)`;
+    /// `each(j, output, state)` sees each step's output and the states [i_s, i_r] per phase
+    /// after it. The states stay in registers from step to step (each step's states are the
+    /// next one's inputs: a trip through memory would sit on that chain).
+    pub fn step_each(
+        &mut self,
+        n: usize,
+        h: f64,
+        v: impl Fn(usize) -> [f64; 3],
+        mut each: impl FnMut(usize, StepOutput, &[[f64; 2]; 3]),
+    ) {
+        let z = self.zoh_for(h);
+        let inv_h = 1.0 / h;
+        let mut x = self.x;
+        for j in 0..n {
+            let out = advance(&z, inv_h, &mut x, v(j));
+            each(j, out, &x);
+        }
+        self.x = x;
+    }
+
+    /// The ZOH discretization for step `h`, cached per h.
+    fn zoh_for(&mut self, h: f64) -> Zoh {
+        match self.zoh {
             Some(z) if z.h == h => z,
             _ => {
                 let z = zoh_discretize(self.a, self.b, h);
                 self.zoh = Some(z);
                 z
             }
-        };
-        let inv_h = 1.0 / h;
-        let mut out = StepOutput {
-            i_abc: [0.0; 3],
-            i_abc_avg: [0.0; 3],
-        };
-        for ph in 0..3 {
-            let [is, ir] = self.x[ph];
-            let v = v_abc[ph];
-            out.i_abc_avg[ph] =
-                (z.phi_int[0][0] * is + z.phi_int[0][1] * ir + z.gam_int[0] * v) * inv_h;
-            let n_is = z.phi[0][0] * is + z.phi[0][1] * ir + z.gam[0] * v;
-            let n_ir = z.phi[1][0] * is + z.phi[1][1] * ir + z.gam[1] * v;
-            self.x[ph] = [n_is, n_ir];
-            out.i_abc[ph] = n_is;
         }
-        out
     }
 
     /// As [`LinearizedMotor::step`] with each phase voltage ramping over the step,
