@@ -14,8 +14,12 @@
                            of 10 ms): PWM natural sampling at f_c = 30 kHz, ΔΣ (DELSIG) at fs =
                            100 kHz — both about 60 kHz switching
   sweep_100_cells_s        the README's 100-cell sweep on a LocalCluster of 2 workers (blocks)
+  reproduce_study_s        `python -m drive_study` as scripts/reproduce runs it (every table,
+                           figure and the report), in a fresh process
+  scripts_test_native_s    the last `scripts/test` run's native part (before the platform
+                           checks), with its stages, as it recorded them in target/
 
-Usage: python -m drive_study.bench [--quick] [--no-sweep]   (median of the runs, min…max)
+Usage: python -m drive_study.bench [--quick] [--no-sweep] [--no-study]   (median of the runs, min…max)
 """
 import argparse
 import json
@@ -35,7 +39,8 @@ from . import pwm, tables, three_phase
 from .fmu import ROOT, fmu_file, open_fmu
 from .paper import AMPLITUDE, DESIGNS, FREQUENCY, K_START, N_STEPS, SLIPS, H, snr_db
 
-TARGETS = {"three_phase_fmpy_blocks_s": 1.5, "sweep_100_cells_s": 3.0}
+TARGETS = {"three_phase_fmpy_blocks_s": 1.5, "sweep_100_cells_s": 3.0, "reproduce_study_s": 35.0,
+           "scripts_test_native_s": 720.0}
 #: lower bounds: how many times faster than the monolithic pipeline Table II runs through fmpy
 RATIO_TARGETS = {"table2_fmpy_blocks_s": 2.5, "table2_fmpy_blocks_warm_s": 2.5}
 SWEEP_100 = ["--ntf", "delsig,motor_fir", "--order", "3,4,5,6", "--h-inf", "1.3,1.5", "--fir-order", "8,16",
@@ -108,6 +113,26 @@ def sweep_100():
         shutil.rmtree(out, ignore_errors=True)
 
 
+def reproduce_study():
+    """Seconds of the study scripts/reproduce runs, into a scratch directory."""
+    out = pathlib.Path(tempfile.mkdtemp(prefix="bench-study-"))
+    try:
+        t0 = time.perf_counter()
+        subprocess.run([sys.executable, "-m", "drive_study", "--out", str(out)], check=True,
+                       capture_output=True, text=True)
+        return time.perf_counter() - t0
+    finally:
+        shutil.rmtree(out, ignore_errors=True)
+
+
+def test_stages(path=ROOT / "target" / "test-stages.tsv"):
+    """The stages (name, seconds) the last scripts/test recorded, or [] if it has not run here."""
+    if not path.exists():
+        return []
+    rows = [line.split("\t") for line in path.read_text().splitlines() if "\t" in line]
+    return [(name, int(seconds)) for name, seconds in rows]
+
+
 def timed(fn, runs, fresh=True):
     walls = []
     for _ in range(runs):
@@ -122,7 +147,8 @@ def timed(fn, runs, fresh=True):
 def main(argv=None):
     ap = argparse.ArgumentParser(prog="python -m drive_study.bench", description=__doc__.split("\n\n")[0])
     ap.add_argument("--quick", action="store_true", help="one run of each (default: 3, the sweep once)")
-    ap.add_argument("--no-sweep", action="store_true", help="skip the 100-cell sweep (about 10 s)")
+    ap.add_argument("--no-sweep", action="store_true", help="skip the 100-cell sweep (about 2 s)")
+    ap.add_argument("--no-study", action="store_true", help="skip the reproduce study (about 25 s)")
     args = ap.parse_args(argv)
     runs = 1 if args.quick else 3
     ntfs = fmu_ntfs()
@@ -137,6 +163,15 @@ def main(argv=None):
     }
     if not args.no_sweep:
         results["sweep_100_cells_s"] = [sweep_100()]
+    if not args.no_study:
+        results["reproduce_study_s"] = [reproduce_study()]
+    stages = test_stages()
+    native = [s for name, s in stages if name == "native part"]
+    if native:
+        print("the last scripts/test here (target/test-stages.tsv):")
+        for name, seconds in stages:
+            print(f"  {name:<34s} {seconds:5d} s")
+        results["scripts_test_native_s"] = [float(native[0])]
     med = {k: statistics.median(v) for k, v in results.items()}
     print(f"{'figure':<28} {'median':>9} {'min…max':>17} {'runs':>4} {'target':>8}")
     for k, v in results.items():

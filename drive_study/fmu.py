@@ -19,6 +19,7 @@ import tempfile
 import zipfile
 
 import fmpy
+import numpy as np
 from fmpy import read_model_description
 from fmpy.fmi2 import FMU2Model, FMU2Slave, fmi2Real, fmi2ValueReference
 from fmpy.fmi3 import FMU3Model, FMU3Slave, fmi3Float64, fmi3ValueReference
@@ -368,6 +369,22 @@ class BlockPort:
         """Fills `out` (a C-contiguous float64 array of n·k values) with the ports' blocks."""
         self.get_fn(self.c, self.vr, self.k, self.buf, self.n * self.k)
         ctypes.memmove(out.ctypes.data, self.buf, self.nbytes)
+
+    def views(self, array):
+        """The blocks of a writable C-contiguous float64 `array` (a whole run, block after
+        block) as ctypes arrays sharing its memory: `set_view`/`get_view` pass them to the FMU
+        directly, with no copy and no numpy attribute lookup per step."""
+        size = self.n * self.k
+        if not array.flags.c_contiguous or array.dtype != np.float64 or array.size % size:
+            raise ValueError(f"views: need a C-contiguous float64 array of whole blocks of {size}")
+        block = fmi3Float64 * size
+        return [block.from_buffer(array, b * self.nbytes) for b in range(array.size // size)]
+
+    def set_view(self, view):
+        self.set_fn(self.c, self.vr, self.k, view, self.n * self.k)
+
+    def get_view(self, view):
+        self.get_fn(self.c, self.vr, self.k, view, self.n * self.k)
 
 
 class MeSystem:

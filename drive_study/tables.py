@@ -136,14 +136,15 @@ def _blocks(n_steps, n):
 def ideal_block_loop(fmu, motor_file, n_steps, n, h=H):
     """ideal_loop in steps of n ticks (FMI 3.0 block ports): v_a_block = v_ref(t_k) of each tick,
     i_a_block = the current averaged over each tick. The same per-tick values as ideal_loop."""
-    v = reference_voltages(n_steps, h)
+    blocks = _blocks(n_steps, n)
+    v = reference_voltages(n_steps, h).copy()       # writable: its blocks are passed in place
     v_in, i_out = BlockPort(fmu, motor_file, n, "v_a_block"), BlockPort(fmu, motor_file, n, "i_a_block")
     i_ref = np.empty(n_steps)
-    for b in range(_blocks(n_steps, n)):
-        k0 = b * n
-        v_in.set(v[k0:k0 + n])
-        fmu.doStep(k0 * h, n * h)
-        i_out.get(i_ref[k0:k0 + n])
+    v_blocks, i_blocks = v_in.views(v), i_out.views(i_ref)
+    for b in range(blocks):
+        v_in.set_view(v_blocks[b])
+        fmu.doStep(b * n * h, n * h)
+        i_out.get_view(i_blocks[b])
     return i_ref
 
 
@@ -160,24 +161,27 @@ def fed_block_loop_many(mod, mod_file, feds, motor_file, n_steps, n, h=H):
     """fed_block_loop with one modulator driving several motors (`feds`, e.g. one per slip):
     the modulator does not see the motors, so each motor's currents are those of a run of its
     own with the same modulator. Returns (the currents of each motor, the levels)."""
-    v = reference_voltages(n_steps, h)
+    blocks = _blocks(n_steps, n)
+    v = reference_voltages(n_steps, h).copy()       # writable: its blocks are passed in place
     m_in, m_out = BlockPort(mod, mod_file, n, "v_ref_block"), BlockPort(mod, mod_file, n, "v_out_block")
     ports = [(fed, BlockPort(fed, motor_file, n, "v_a_block"), BlockPort(fed, motor_file, n, "i_a_block"))
              for fed in feds]
     currents, levels = [np.empty(n_steps) for _ in feds], np.empty(n_steps)
+    v_blocks, level_blocks = m_in.views(v), m_out.views(levels)
+    current_blocks = [f_out.views(i) for (_, _, f_out), i in zip(ports, currents)]
     instance = "modulator"
     try:
-        for b in range(_blocks(n_steps, n)):
-            k0, t = b * n, b * n * h
+        for b in range(blocks):
+            t = b * n * h
             instance = "modulator"
-            m_in.set(v[k0:k0 + n])
+            m_in.set_view(v_blocks[b])
             mod.doStep(t, n * h)
-            m_out.get(levels[k0:k0 + n])
+            m_out.get_view(level_blocks[b])
             instance = "fed motor"
-            for (fed, f_in, f_out), i in zip(ports, currents):
-                f_in.set(levels[k0:k0 + n])
+            for (fed, f_in, f_out), i_blocks in zip(ports, current_blocks):
+                f_in.set_view(level_blocks[b])
                 fed.doStep(t, n * h)
-                f_out.get(i[k0:k0 + n])
+                f_out.get_view(i_blocks[b])
     except FMICallException as exc:
         exc.instance = instance
         raise
@@ -195,7 +199,8 @@ def simulate_ideal(motor_path, slip, n_steps=N_STEPS, samples_per_step=None):
     """i_a_avg per tick of a linearized motor fed v_ref itself (the ideal drive); one tick per
     step, or blocks of `samples_per_step` ticks (an FMI 3.0 `motor_path`)."""
     motor = open_fmu(str(motor_path))
-    fmu = motor.reused("ideal", {**LINEARIZED, "slip": slip}, samples_per_step=samples_per_step)
+    # The role of a fed motor's instance (reset in between): a process creates one fewer.
+    fmu = motor.reused("fed0", {**LINEARIZED, "slip": slip}, samples_per_step=samples_per_step)
     try:
         if samples_per_step is None:
             return ideal_loop(fmu, motor, n_steps)
@@ -211,7 +216,7 @@ def simulate_fed(modulator_path, motor_path, design_params, slip, n_steps=N_STEP
     mod_file, motor_file = open_fmu(str(modulator_path)), open_fmu(str(motor_path))
     mod = mod_file.reused("modulator", design_params, samples_per_step=samples_per_step)
     try:
-        fed = motor_file.reused("fed", {**LINEARIZED, "slip": slip}, samples_per_step=samples_per_step)
+        fed = motor_file.reused("fed0", {**LINEARIZED, "slip": slip}, samples_per_step=samples_per_step)
     except Exception:
         release(mod)
         raise

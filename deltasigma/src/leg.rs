@@ -65,10 +65,18 @@ impl RecentChanges {
     /// Forgets the changes that left the window of `window` ticks before `next_tick`.
     pub fn trim(&mut self, next_tick: u64, window: u64) {
         let oldest = next_tick.saturating_sub(window);
-        // A scan from the front, not a binary search: with one tick per step at most one
-        // change leaves, and the scan stops at once.
-        let gone = self.ticks.iter().take_while(|&&k| k < oldest).count();
-        self.ticks.drain(..gone);
+        // With one tick per step at most one change leaves (two looks); after a block step
+        // hundreds may: a binary search finds where they end.
+        match (self.ticks.front(), self.ticks.get(1)) {
+            (Some(&k), _) if k >= oldest => {}
+            (Some(_), Some(&k)) if k >= oldest => {
+                self.ticks.pop_front();
+            }
+            _ => {
+                let gone = self.ticks.partition_point(|&k| k < oldest);
+                self.ticks.drain(..gone);
+            }
+        }
     }
 
     /// Changes per second at clock `fs` over the last `window` ticks before `next_tick` (all

@@ -654,11 +654,11 @@ impl Span<'_> {
     }
 }
 
-/// Block ports as a run's input and output: tick j reads v_ref_block[j], writes v_out_block[j].
-/// UNIT: two levels, scale = 1, where multiplying and dividing by it are exact no-ops (an
-/// operation per tick saved each way).
+/// Block ports as a run's input and output: v_out_block first holds the normalized inputs
+/// (v_ref_block / v_full_scale · scale, computed for the whole step in one vectorizable loop
+/// before the ticks), and tick j replaces element j by its level in volts. UNIT: two levels,
+/// scale = 1, where multiplying and dividing by it are exact no-ops (skipped).
 struct BlockIo<'a, const UNIT: bool> {
-    v_ref: &'a [f64],
     v_out: &'a mut [f64],
     v_full_scale: f64,
     scale: f64,
@@ -673,9 +673,15 @@ impl<const UNIT: bool> BlockIo<'_, UNIT> {
         span: &mut Span,
         totals: &mut Totals,
     ) -> Option<(usize, f64)> {
-        let count = v_ref.len();
+        for (u, &x) in v_out.iter_mut().zip(v_ref) {
+            *u = if UNIT {
+                x / v_full_scale
+            } else {
+                x / v_full_scale * scale
+            };
+        }
+        let count = v_ref.len().min(v_out.len());
         let mut io = BlockIo::<UNIT> {
-            v_ref,
             v_out,
             v_full_scale,
             scale,
@@ -686,15 +692,11 @@ impl<const UNIT: bool> BlockIo<'_, UNIT> {
 
 impl<const UNIT: bool> TickIo for BlockIo<'_, UNIT> {
     fn ticks(&self) -> usize {
-        self.v_ref.len().min(self.v_out.len())
+        self.v_out.len()
     }
     #[inline(always)]
     fn input(&self, j: usize) -> f64 {
-        if UNIT {
-            self.v_ref[j] / self.v_full_scale
-        } else {
-            self.v_ref[j] / self.v_full_scale * self.scale
-        }
+        self.v_out[j]
     }
     #[inline(always)]
     fn output(&mut self, j: usize, q: f64) {

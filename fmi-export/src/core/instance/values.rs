@@ -334,55 +334,53 @@ impl<M: CoSimModel> Instance<M> {
     fn set_real_with_blocks(&mut self, vrs: &[u32], values: &[f64]) -> Status {
         let op = Op::Set(VarType::Real);
         let n = self.samples_per_step as usize;
-        let sizes: Vec<usize> = vrs
-            .iter()
-            .map(|&vr| if self.port_of(vr).is_some() { n } else { 1 })
-            .collect();
-        let mut pos = 0;
-        for (&vr, &size) in vrs.iter().zip(&sizes) {
-            if let Some(j) = values[pos..pos + size].iter().position(|x| !x.is_finite()) {
-                let name = self.variable_of(vr).map_or("?", |v| v.name);
-                let at = if self.port_of(vr).is_some() {
-                    format!("[{j}]")
-                } else {
-                    String::new()
-                };
-                return self.error(&format!(
-                    "{}: {name}{at}: must be finite, got {}",
-                    self.fname(op),
-                    values[pos + j]
-                ));
-            }
-            pos += size;
-        }
-        let scalars: Vec<(u32, f64)> = {
+        let size = |vr: u32| if self.port_of(vr).is_some() { n } else { 1 };
+        // One pass without an early exit (it vectorizes: a block is a thousand values); the
+        // first bad value is looked for only if there is one.
+        if values.iter().fold(false, |bad, x| bad | !x.is_finite()) {
             let mut pos = 0;
-            let mut v = Vec::new();
-            for (&vr, &size) in vrs.iter().zip(&sizes) {
-                if self.port_of(vr).is_none() {
-                    v.push((vr, values[pos]));
+            for &vr in vrs {
+                let block = &values[pos..pos + size(vr)];
+                if let Some(j) = block.iter().position(|x| !x.is_finite()) {
+                    let name = self.variable_of(vr).map_or("?", |v| v.name);
+                    let at = if self.port_of(vr).is_some() {
+                        format!("[{j}]")
+                    } else {
+                        String::new()
+                    };
+                    return self.error(&format!(
+                        "{}: {name}{at}: must be finite, got {}",
+                        self.fname(op),
+                        block[j]
+                    ));
                 }
-                pos += size;
+                pos += block.len();
             }
-            v
-        };
+        }
         // Tunable parameters in the same call go through `set_real` (and `tune`) first.
-        if !scalars.is_empty() {
-            let (svrs, svals): (Vec<u32>, Vec<f64>) = scalars.into_iter().unzip();
+        if vrs.iter().any(|&vr| self.port_of(vr).is_none()) {
+            let (mut svrs, mut svals, mut pos) = (Vec::new(), Vec::new(), 0);
+            for &vr in vrs {
+                if self.port_of(vr).is_none() {
+                    svrs.push(vr);
+                    svals.push(values[pos]);
+                }
+                pos += size(vr);
+            }
             let s = self.set_real(&svrs, &svals);
             if s != Status::Ok {
                 return s;
             }
         }
         let mut pos = 0;
-        for (&vr, &size) in vrs.iter().zip(&sizes) {
+        for &vr in vrs {
             if let Some(p) = self.port_of(vr).copied() {
                 self.model.block_mut(vr)[..n].copy_from_slice(&values[pos..pos + n]);
                 if let (Some(s), 1) = (p.scalar, n) {
                     self.model.set_real(s, values[pos]);
                 }
             }
-            pos += size;
+            pos += if self.port_of(vr).is_some() { n } else { 1 };
         }
         Status::Ok
     }
