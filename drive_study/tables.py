@@ -127,19 +127,27 @@ def reference_voltages(n_steps, h=H):
     return v
 
 
+@functools.lru_cache(maxsize=8)
+def _reference_for_views(n_steps, h=H):
+    """reference_voltages as a writable array (ctypes views need one), made once per run length:
+    the block loops pass its blocks to fmi3SetFloat64, which only reads them."""
+    return reference_voltages(n_steps, h).copy()
+
+
 def _blocks(n_steps, n):
     if n_steps % n:
         raise ValueError(f"samples_per_step = {n} does not divide the run's {n_steps} ticks")
     return n_steps // n
 
 
-def ideal_block_loop(fmu, motor_file, n_steps, n, h=H):
+def ideal_block_loop(fmu, motor_file, n_steps, n, h=H, out=None):
     """ideal_loop in steps of n ticks (FMI 3.0 block ports): v_a_block = v_ref(t_k) of each tick,
-    i_a_block = the current averaged over each tick. The same per-tick values as ideal_loop."""
+    i_a_block = the current averaged over each tick. The same per-tick values as ideal_loop.
+    `out`: an array of n_steps to fill (default: a new one)."""
     blocks = _blocks(n_steps, n)
-    v = reference_voltages(n_steps, h).copy()       # writable: its blocks are passed in place
+    v = _reference_for_views(n_steps, h)
     v_in, i_out = BlockPort(fmu, motor_file, n, "v_a_block"), BlockPort(fmu, motor_file, n, "i_a_block")
-    i_ref = np.empty(n_steps)
+    i_ref = np.empty(n_steps) if out is None else out
     v_blocks, i_blocks = v_in.views(v), i_out.views(i_ref)
     for b in range(blocks):
         v_in.set_view(v_blocks[b])
@@ -157,16 +165,19 @@ def fed_block_loop(mod, mod_file, fed, motor_file, n_steps, n, h=H):
     return currents[0], levels
 
 
-def fed_block_loop_many(mod, mod_file, feds, motor_file, n_steps, n, h=H):
+def fed_block_loop_many(mod, mod_file, feds, motor_file, n_steps, n, h=H, out=None):
     """fed_block_loop with one modulator driving several motors (`feds`, e.g. one per slip):
     the modulator does not see the motors, so each motor's currents are those of a run of its
-    own with the same modulator. Returns (the currents of each motor, the levels)."""
+    own with the same modulator. Returns (the currents of each motor, the levels), into `out`
+    (len(feds) + 1 arrays of n_steps: the currents, then the levels) if given."""
     blocks = _blocks(n_steps, n)
-    v = reference_voltages(n_steps, h).copy()       # writable: its blocks are passed in place
+    v = _reference_for_views(n_steps, h)
     m_in, m_out = BlockPort(mod, mod_file, n, "v_ref_block"), BlockPort(mod, mod_file, n, "v_out_block")
     ports = [(fed, BlockPort(fed, motor_file, n, "v_a_block"), BlockPort(fed, motor_file, n, "i_a_block"))
              for fed in feds]
-    currents, levels = [np.empty(n_steps) for _ in feds], np.empty(n_steps)
+    if out is None:
+        out = [np.empty(n_steps) for _ in range(len(feds) + 1)]
+    currents, levels = out[:len(feds)], out[len(feds)]
     v_blocks, level_blocks = m_in.views(v), m_out.views(levels)
     current_blocks = [f_out.views(i) for (_, _, f_out), i in zip(ports, currents)]
     instance = "modulator"
@@ -195,16 +206,16 @@ def modulator_status(mod, mod_file):
     return out
 
 
-def simulate_ideal(motor_path, slip, n_steps=N_STEPS, samples_per_step=None):
+def simulate_ideal(motor_path, slip, n_steps=N_STEPS, samples_per_step=None, out=None):
     """i_a_avg per tick of a linearized motor fed v_ref itself (the ideal drive); one tick per
-    step, or blocks of `samples_per_step` ticks (an FMI 3.0 `motor_path`)."""
+    step, or blocks of `samples_per_step` ticks (an FMI 3.0 `motor_path`, into `out` if given)."""
     motor = open_fmu(str(motor_path))
     # The role of a fed motor's instance (reset in between): a process creates one fewer.
     fmu = motor.reused("fed0", {**LINEARIZED, "slip": slip}, samples_per_step=samples_per_step)
     try:
         if samples_per_step is None:
             return ideal_loop(fmu, motor, n_steps)
-        return ideal_block_loop(fmu, motor, n_steps, samples_per_step)
+        return ideal_block_loop(fmu, motor, n_steps, samples_per_step, out=out)
     finally:
         release(fmu)
 
@@ -240,9 +251,10 @@ def table2_cell(design, slip, modulator_path=MODULATOR_FMU, motor_path=MOTOR_FMU
     return snr_db(i, simulate_ideal(motor_path, slip, n_steps, samples_per_step))
 
 
-def simulate_design(modulator_path, motor_path, design_params, slips, n_steps, samples_per_step):
+def simulate_design(modulator_path, motor_path, design_params, slips, n_steps, samples_per_step, out=None):
     """simulate_fed for every slip of `slips` with one modulator run on blocks (FMI 3.0 FMUs): one
-    linearized motor per slip on the same levels. Returns [(i_a_avg, v_out, status) per slip]."""
+    linearized motor per slip on the same levels. Returns [(i_a_avg, v_out, status) per slip],
+    the arrays `out` if given (as fed_block_loop_many)."""
     mod_file, motor_file = open_fmu(str(modulator_path)), open_fmu(str(motor_path))
     mod = mod_file.reused("modulator", design_params, samples_per_step=samples_per_step)
     feds = []
@@ -250,7 +262,7 @@ def simulate_design(modulator_path, motor_path, design_params, slips, n_steps, s
         for j, slip in enumerate(slips):
             feds.append(motor_file.reused(f"fed{j}", {**LINEARIZED, "slip": slip},
                                           samples_per_step=samples_per_step))
-        currents, v = fed_block_loop_many(mod, mod_file, feds, motor_file, n_steps, samples_per_step)
+        currents, v = fed_block_loop_many(mod, mod_file, feds, motor_file, n_steps, samples_per_step, out=out)
         status = modulator_status(mod, mod_file)
     finally:
         release(mod)
@@ -259,14 +271,35 @@ def simulate_design(modulator_path, motor_path, design_params, slips, n_steps, s
     return [(i, v, status) for i in currents]
 
 
+#: table2's arrays on blocks, per task and run length, reused by this process from run to run:
+#: a fresh array of a run (~1 MB) costs ~250 page faults as it is first written, ~1.5 ms per
+#: Table II cell. table2 copies what it returns out of them.
+_RUN_ARRAYS = {}
+
+
+def clear_run_arrays():
+    """Frees the arrays table2 keeps for its next run (a fresh process's state)."""
+    _RUN_ARRAYS.clear()
+
+
+def _run_arrays(task, n_steps, count):
+    key = (task, n_steps)
+    if key not in _RUN_ARRAYS:
+        _RUN_ARRAYS[key] = [np.empty(n_steps) for _ in range(count)]
+    return _RUN_ARRAYS[key]
+
+
 def _task(args):
-    """One unit of work for the pool: ('ideal', j) or ('cell', i, j)."""
+    """One unit of work for the pool: ('ideal', j), ('design', i) or ('cell', i, j)."""
     kind, modulator_path, motor_path, idx, n_steps, samples_per_step = args
     t0 = time.perf_counter()
+    blocks = samples_per_step is not None
     if kind == "ideal":
-        out = simulate_ideal(motor_path, SLIPS[idx[0]], n_steps, samples_per_step)
+        out = simulate_ideal(motor_path, SLIPS[idx[0]], n_steps, samples_per_step,
+                             out=_run_arrays(args[:4], n_steps, 1)[0] if blocks else None)
     elif kind == "design":
-        out = simulate_design(modulator_path, motor_path, DESIGNS[idx[0]][2], SLIPS, n_steps, samples_per_step)
+        out = simulate_design(modulator_path, motor_path, DESIGNS[idx[0]][2], SLIPS, n_steps, samples_per_step,
+                              out=_run_arrays(args[:4], n_steps, len(SLIPS) + 1))
     else:
         i, j = idx
         out = simulate_fed(modulator_path, motor_path, DESIGNS[i][2], SLIPS[j], n_steps, samples_per_step)
@@ -312,7 +345,7 @@ def table2(modulator_path=MODULATOR_FMU, motor_path=MOTOR_FMU, processes=2, n_st
                 for j, cell in enumerate(out):
                     i_fed[idx[0], j], status[idx[0], j] = cell[0], cell[2]
                     if (idx[0], j) in keep_traces:
-                        traces[idx[0], j] = {"i": cell[0], "v": cell[1]}
+                        traces[idx[0], j] = {"i": cell[0].copy(), "v": cell[1].copy()}
                     cell_time[idx[0], j] = dt / len(out)     # the shared run's time, per cell
                 what = f"{DESIGNS[idx[0]][0]} @ every σ"
             else:
@@ -336,7 +369,7 @@ def table2(modulator_path=MODULATOR_FMU, motor_path=MOTOR_FMU, processes=2, n_st
     for (i, j), cur in i_fed.items():
         snr[i, j] = snr_db(cur, i_ref[j])
     for idx in traces:
-        traces[idx]["i_ref"] = i_ref[idx[1]]
+        traces[idx]["i_ref"] = i_ref[idx[1]].copy()
     return {"snr": snr, "wall_s": wall, "cell_s": cell_time, "ideal_s": ideal_time,
             "status": status, "traces": traces, "processes": processes, "samples_per_step": samples_per_step,
             "signal_rms": {j: float(np.sqrt(np.mean(r[K_START:] ** 2))) for j, r in i_ref.items()}}
