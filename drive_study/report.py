@@ -74,6 +74,8 @@ def write_report(path, t1, t2, checks, obs, timing, fig2_worst_db, modulator_pat
     ov = [k for k, st in t2["status"].items() if st["overload"]]
     cells = ", ".join(f"{DESIGNS[i][0]}@{SLIPS[j]} {dt:.1f} s" for (i, j), dt in sorted(t2["cell_s"].items()))
     ideal = ", ".join(f"σ={SLIPS[j]} {dt:.1f} s" for j, dt in sorted(t2["ideal_s"].items()))
+    per_cell_how = ("" if t2.get("samples_per_step") is None else
+                    " (on blocks a design's modulator runs once for its three cells: its run's time / 3)")
     gap_phys = t2["snr"] - t1["physical"]
     over = [(i, j) for i in range(1, 4) for j in range(3) if (i, j) != (1, 2) and abs(d2[i, j]) > 0.2]
     over02 = ("beyond 0.2 dB: " + ", ".join(f"{DESIGNS[i][0]}@σ={SLIPS[j]} {d2[i, j]:+.3f} dB" for i, j in over)
@@ -202,7 +204,7 @@ Other remarks of the paper on Table II (informative; these are the paper's ✗ m
   not in the FMU): {timing['table1']:.2f} s.
 * Table II wall time: {timing['table2']:.1f} s with {t2['processes']} processes, {run_how} (target ≤ 60 s); machine
   load average at the start: {timing.get('load', float('nan')):.2f} on {os.cpu_count()} CPUs (other jobs slow it down).
-  Per cell: {cells}. Reference runs: {ideal}.
+  Per cell{per_cell_how}: {cells}. Reference runs: {ideal}.
 * Coupling study (SNR against h and against the master's ordering): {timing.get('coupling', float('nan')):.1f} s.
 * Three-phase study (Table III and the load step): {timing.get('three_phase', float('nan')):.1f} s (target ≤ 60 s; {run_how}).
 * ΔΣ against PWM (Table IV): {timing.get('pwm', float('nan')):.1f} s (target ≤ 60 s; FMI 3.0 block steps of 10 ms).
