@@ -46,6 +46,14 @@
   <DefaultExperiment startTime="0" stopTime="0.1" stepSize="1e-4"/>
 
   <VendorAnnotations>
+    <Tool name="deltasigma-drive">
+      <Selector name="ZeroSequence" variable="zero_sequence">
+        <Item name="none" value="0" description="The balanced cosines: v0 = 0"/>
+        <Item name="min_max" value="1" description="v0 = -(max + min)/2 of the three phases: three carrier PWM legs make space-vector PWM"/>
+        <Item name="third_harmonic" value="2" description="v0 = -A cos(3 theta_a)/6, the one-sixth third harmonic"/>
+        <Item name="dpwm1" value="3" description="The phase of largest magnitude clamped to the rail (+-v_full_scale) of its sign for the 60 degrees around its peak: three carrier PWM legs make DPWM1"/>
+      </Selector>
+    </Tool>
     <Tool name="deltasigma-drive-fmi3">
       <!-- FMI 3.0 only (fmi-build writes these into the FMI 3.0 description; the FMI 2.0 one is the file without this Tool): -->
       <UInt64 name="samples_per_step" valueReference="9" causality="structuralParameter" variability="fixed" start="1" min="1" max="1000000" description="N: the block ports hold N values, element j for sub-interval j of the N equal sub-intervals of a step [t, t+h); set in Configuration Mode or in Instantiated"/>
@@ -66,6 +74,8 @@
     <!-- 6 --><ScalarVariable name="v_b" valueReference="5" causality="output" variability="continuous" description="Phase b voltage A cos(theta + phase - 2 pi/3), at the end of the step"><Real quantity="Voltage" unit="V"/></ScalarVariable>
     <!-- 7 --><ScalarVariable name="v_c" valueReference="6" causality="output" variability="continuous" description="Phase c voltage A cos(theta + phase - 4 pi/3), at the end of the step"><Real quantity="Voltage" unit="V"/></ScalarVariable>
     <!-- 8 --><ScalarVariable name="v_ref" valueReference="7" causality="output" variability="continuous" description="Same as v_a, for a single-phase consumer (e.g. the DeltaSigmaModulator's v_ref)"><Real quantity="Voltage" unit="V"/></ScalarVariable>
+    <!-- 9 --><ScalarVariable name="zero_sequence" valueReference="15" causality="parameter" variability="fixed" description="The same v0(t) added to the three phases (the phase-to-phase voltages do not change; the linear range of a two-level inverter grows to 2/sqrt(3) v_full_scale): 0 = none, 1 = min_max (SVPWM), 2 = third_harmonic (one sixth), 3 = dpwm1 (60 degree clamping to the rail)"><Integer start="0" min="0" max="3"/></ScalarVariable>
+    <!-- 10 --><ScalarVariable name="v_full_scale" valueReference="16" causality="parameter" variability="fixed" description="The inverter's rail: zero_sequence = dpwm1 clamps a phase to +-v_full_scale (&gt; 0; unused otherwise)"><Real quantity="Voltage" unit="V" start="320"/></ScalarVariable>
   </ModelVariables>
 
   <ModelStructure>

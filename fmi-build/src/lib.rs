@@ -1288,7 +1288,7 @@ mod tests {
                 "{b1039c47-23e9-808c-389d-2d8c5ba27337}",
             ),
             ("InductionMotor", "{dcad61e3-98d1-9726-1a93-393d9f919ecd}"),
-            ("ThreePhaseSource", "{b7d3c752-152f-b333-886e-8ef7b070e0e2}"),
+            ("ThreePhaseSource", "{a9a9586c-5ce0-ab7b-a978-dd1e1ffe8631}"),
         ] {
             let xml = source(name);
             assert_eq!(fmi2_guid(&xml), guid, "{name}");

@@ -8,12 +8,18 @@
 //! `t += h` cannot make the source drift from the time the other FMUs are told.
 
 use crate::waveform::Waveform;
+use crate::zero_sequence::{self as zs, ZeroSequence};
 use fmi_export::{BlockPorts, CoSimModel, Context, StateReader, StateWriter};
 
 use crate::md::{self, vr};
 
 pub struct ThreePhaseSource {
     waveform: Waveform,
+    /// `zero_sequence` as set (checked by `calculate`) and `v_full_scale`, the rail of DPWM1.
+    zero_sequence: i32,
+    v_full_scale: f64,
+    /// The injection in force (from `zero_sequence` at initialization).
+    injection: ZeroSequence,
     /// [v_a, v_b, v_c] at the current communication point; `v_ref` is `v_abc[0]`.
     v_abc: [f64; 3],
     /// τ = t − t_start of `v_abc`, for their time derivatives.
@@ -30,7 +36,7 @@ impl ThreePhaseSource {
     /// were, if a value is not finite: validated parameters keep A(τ) finite, but f·τ
     /// overflows for absurd times (t + h near f64::MAX) and the cosine is then NaN.
     fn evaluate(&mut self, tau: f64) -> Result<(), String> {
-        let v = self.waveform.voltages(tau);
+        let v = self.phases(tau);
         if v.iter().any(|x| !x.is_finite()) {
             return Err(format!(
                 "the voltages at t - t_start = {tau} s are not finite (frequency * time overflows)"
@@ -41,9 +47,15 @@ impl ThreePhaseSource {
         Ok(())
     }
 
+    /// The three phases at τ with the zero sequence in force added.
+    fn phases(&self, tau: f64) -> [f64; 3] {
+        injected_phases(&self.waveform, self.injection, self.v_full_scale, tau)
+    }
+
     /// The blocks: the voltages at τ0 + j·dt, j = 0 … N−1 (element 0 is the scalars' value).
     fn evaluate_blocks(&mut self, tau0: f64, dt: f64) -> Result<(), String> {
         let n = self.blocks.samples();
+        let (w, kind, rail) = (self.waveform, self.injection, self.v_full_scale);
         let [a, b, c, r] = self.blocks.disjoint_mut([
             vr::V_A_BLOCK,
             vr::V_B_BLOCK,
@@ -57,7 +69,7 @@ impl ThreePhaseSource {
         r[0] = phases[0][0];
         for j in 1..n {
             let tau = tau0 + j as f64 * dt;
-            let v = self.waveform.voltages(tau);
+            let v = injected_phases(&w, kind, rail, tau);
             if v.iter().any(|x| !x.is_finite()) {
                 return Err(format!(
                     "the voltages at t - t_start = {tau} s are not finite (frequency * time overflows)"
@@ -72,6 +84,12 @@ impl ThreePhaseSource {
     }
 }
 
+/// The three phases of `w` at τ with the zero sequence `kind` (rail `rail`) added.
+fn injected_phases(w: &Waveform, kind: ZeroSequence, rail: f64, tau: f64) -> [f64; 3] {
+    let v = w.voltages(tau);
+    zs::inject(v, zs::offset(kind, w, tau, v, rail))
+}
+
 impl CoSimModel for ThreePhaseSource {
     fmi_export::model_description!(md);
 
@@ -84,6 +102,9 @@ impl CoSimModel for ThreePhaseSource {
                 phase: 0.0,
                 ramp_time: 0.0,
             },
+            zero_sequence: 0,
+            v_full_scale: 0.0,
+            injection: ZeroSequence::None,
             v_abc: [0.0; 3],
             tau: 0.0,
             sample_period: 0.0,
@@ -125,7 +146,21 @@ impl CoSimModel for ThreePhaseSource {
             vr::V_B => self.v_abc[1],
             vr::V_C => self.v_abc[2],
             vr::SAMPLE_PERIOD => self.sample_period,
+            vr::V_FULL_SCALE => self.v_full_scale,
             _ => f64::NAN,
+        }
+    }
+
+    fn get_integer(&self, r: u32) -> i32 {
+        match r {
+            vr::ZERO_SEQUENCE => self.zero_sequence,
+            _ => 0,
+        }
+    }
+
+    fn set_integer(&mut self, r: u32, x: i32) {
+        if r == vr::ZERO_SEQUENCE {
+            self.zero_sequence = x;
         }
     }
 
@@ -140,12 +175,21 @@ impl CoSimModel for ThreePhaseSource {
             vr::V_B => self.v_abc[1] = x,
             vr::V_C => self.v_abc[2] = x,
             vr::SAMPLE_PERIOD => self.sample_period = x,
+            vr::V_FULL_SCALE => self.v_full_scale = x,
             _ => {} // v_ref is v_a
         }
     }
 
+    #[allow(clippy::neg_cmp_op_on_partial_ord)] // the negated test refuses NaN too
     fn calculate(&mut self, ctx: &Context) -> Result<(), String> {
         self.waveform.validate()?;
+        self.injection = ZeroSequence::from_code(self.zero_sequence)?;
+        if !(self.v_full_scale > 0.0 && self.v_full_scale.is_finite()) {
+            return Err(format!(
+                "v_full_scale: must be finite and > 0, got {}",
+                self.v_full_scale
+            ));
+        }
         // Used only with block ports of more than one element (N = 1: no sample inside a step).
         #[allow(clippy::neg_cmp_op_on_partial_ord)] // refuses NaN too
         if self.blocks.samples() > 1
@@ -162,7 +206,7 @@ impl CoSimModel for ThreePhaseSource {
         self.evaluate_blocks(0.0, self.sample_period)?;
         let w = &self.waveform;
         ctx.info(&format!(
-            "{} V, {} Hz, phase {} rad, {}",
+            "{} V, {} Hz, phase {} rad, {}, zero sequence {:?}",
             w.amplitude,
             w.frequency,
             w.phase,
@@ -170,7 +214,8 @@ impl CoSimModel for ThreePhaseSource {
                 format!("linear soft start over {} s", w.ramp_time)
             } else {
                 "no soft start".to_string()
-            }
+            },
+            self.injection
         ));
         Ok(())
     }
@@ -190,7 +235,10 @@ impl CoSimModel for ThreePhaseSource {
 
     /// dv/dt at the last communication point (v_ref's is v_a's).
     fn output_derivative(&self, r: u32, _order: u32) -> f64 {
-        let d = self.waveform.voltage_derivatives(self.tau);
+        let (w, tau) = (&self.waveform, self.tau);
+        let d = w.voltage_derivatives(tau);
+        let d0 = zs::offset_derivative(self.injection, w, tau, w.voltages(tau), d);
+        let d = d.map(|x| x + d0);
         match r {
             vr::V_A | vr::V_REF => d[0],
             vr::V_B => d[1],

@@ -87,16 +87,31 @@ impl Waveform {
         2.0 * PI * self.revolutions(tau)
     }
 
+    /// Phase a's angle θ(τ) + phase, whole revolutions removed. Dropping them before scaling
+    /// by 2π (n − round(n) is exact) leaves only the rounding of n itself in the angle: phase
+    /// and the ±2π/3 offsets are added to a number in [−π, π] rather than to θ, which after
+    /// 10⁴ s at 50 Hz is about 3·10⁶ rad.
+    pub fn phase_a_angle(&self, tau: f64) -> f64 {
+        let n = self.revolutions(tau);
+        2.0 * PI * (n - n.round()) + self.phase
+    }
+
     /// [v_a, v_b, v_c] = A(τ)·cos(θ(τ) + phase − k·2π/3), k = 0, 1, 2.
     pub fn voltages(&self, tau: f64) -> [f64; 3] {
-        let n = self.revolutions(tau);
-        // Whole revolutions do not change the cosines. Dropping them before scaling by 2π
-        // (n − round(n) is exact) leaves only the rounding of n itself in the angle: phase
-        // and the ±2π/3 offsets are added to a number in [−π, π] rather than to θ, which
-        // after 10⁴ s at 50 Hz is about 3·10⁶ rad.
-        let base = 2.0 * PI * (n - n.round()) + self.phase;
+        let base = self.phase_a_angle(tau);
         let a = self.envelope(tau);
         [0.0, 1.0, 2.0].map(|k| a * (base - k * TWO_PI_OVER_3).cos())
+    }
+
+    /// dA/dτ: amplitude/T on the ramp [0, T), 0 from T on and before the start (after τ at
+    /// the kinks, what holds over a step that starts there).
+    pub fn envelope_slope(&self, tau: f64) -> f64 {
+        let t_r = self.ramp_time;
+        if t_r > 0.0 && (0.0..t_r).contains(&tau) {
+            self.amplitude / t_r
+        } else {
+            0.0
+        }
     }
 }
 
@@ -105,11 +120,8 @@ impl Waveform {
     /// ends, where A and f have kinks, the derivative after τ (what holds over a step that
     /// starts there): A′ = amplitude/T on [0, T), 0 from T on and before the start.
     pub fn voltage_derivatives(&self, tau: f64) -> [f64; 3] {
-        let t_r = self.ramp_time;
-        let ramping = t_r > 0.0 && (0.0..t_r).contains(&tau);
-        let slope = if ramping { self.amplitude / t_r } else { 0.0 };
-        let n = self.revolutions(tau);
-        let base = 2.0 * PI * (n - n.round()) + self.phase;
+        let slope = self.envelope_slope(tau);
+        let base = self.phase_a_angle(tau);
         let (a, w) = (
             self.envelope(tau),
             2.0 * PI * self.instantaneous_frequency(tau),

@@ -294,3 +294,84 @@ fn fmu_state_round_trip_in_memory_and_serialized() {
         assert_eq!(&b.get_real(&OUTPUTS).unwrap(), expected);
     }
 }
+
+/// zero_sequence through the C ABI against the documented v₀, written out here: min–max
+/// centres the phases, the third harmonic is −A·cos(3θₐ)/6, DPWM1 puts the largest phase on its
+/// rail; the phase-to-phase voltages are the balanced ones.
+#[test]
+fn zero_sequence_adds_the_documented_v0() {
+    let lib = library();
+    let (amplitude, frequency, phase, rail) = (350.0, 50.0, 0.3, 320.0);
+    for code in 0..4 {
+        let inst = with_parameters(&lib, [amplitude, frequency, phase, 0.0], 0.0);
+        assert_eq!(inst.set_integer(&[vr::ZERO_SEQUENCE], &[code]), OK);
+        assert_eq!(inst.set_real(&[vr::V_FULL_SCALE], &[rail]), OK);
+        assert_eq!(inst.exit_init(), OK);
+        let h = 7.3e-5;
+        for k in 0..300 {
+            assert_eq!(inst.do_step(k as f64 * h, h), OK);
+            let tau = (k + 1) as f64 * h;
+            let v = closed_form(amplitude, frequency, phase, 0.0, tau);
+            let p = [v[0], v[1], v[2]];
+            let (hi, lo) = (
+                p.iter().cloned().fold(f64::MIN, f64::max),
+                p.iter().cloned().fold(f64::MAX, f64::min),
+            );
+            let big = if hi.abs() >= lo.abs() { hi } else { lo };
+            let theta = 2.0 * PI * frequency * tau + phase;
+            let v0 = match code {
+                0 => 0.0,
+                1 => -(hi + lo) / 2.0,
+                2 => -amplitude * (3.0 * theta).cos() / 6.0,
+                _ => rail.copysign(big) - big,
+            };
+            let expected = [p[0] + v0, p[1] + v0, p[2] + v0, p[0] + v0];
+            assert_outputs(
+                &inst,
+                expected,
+                amplitude,
+                &format!("zero_sequence {code}, step {k}"),
+            );
+            if code >= 1 {
+                // 350 V is past the rail but within 2/√3 of it: the injected phases are not
+                let got = inst.get_real(&[vr::V_A, vr::V_B, vr::V_C]).unwrap();
+                assert!(
+                    got.iter().all(|x| x.abs() <= rail * (1.0 + 1e-12)),
+                    "{code}: {got:?}"
+                );
+            }
+        }
+    }
+}
+
+#[test]
+fn bad_zero_sequence_and_rail_are_refused_naming_them() {
+    let lib = library();
+    for code in [-1, 4, 99] {
+        let (inst, log) = lib.instantiate("src", GUID, false);
+        let inst = inst.unwrap();
+        let set = inst.set_integer(&[vr::ZERO_SEQUENCE], &[code]);
+        let refused = set == ERROR || {
+            inst.setup(0.0);
+            inst.enter_init();
+            inst.exit_init() == ERROR
+        };
+        assert!(refused, "zero_sequence = {code} accepted");
+        let log = log.lock().unwrap();
+        assert!(
+            log.iter()
+                .any(|e| e.status == ERROR && e.message.contains("zero_sequence")),
+            "{code}: {log:?}"
+        );
+    }
+    for rail in [0.0, -320.0] {
+        let (inst, log) = lib.instantiate("src", GUID, false);
+        let inst = inst.unwrap();
+        assert_eq!(inst.set_real(&[vr::V_FULL_SCALE], &[rail]), OK);
+        assert_eq!((inst.setup(0.0), inst.enter_init()), (OK, OK));
+        assert_eq!(inst.exit_init(), ERROR, "v_full_scale = {rail} accepted");
+        assert!(log.lock().unwrap().iter().any(
+            |e| e.status == ERROR && e.message.contains("v_full_scale: must be finite and > 0")
+        ));
+    }
+}
