@@ -1,0 +1,498 @@
+//! The three-phase vector ΔΣ modulator: a two-level inverter's three legs as one quantizer
+//! with 8 switching states (6 active vectors, two zero vectors) in the αβ plane, in place of
+//! three independent binary quantizers. Quantities are in units of the rail v_full_scale.
+//!
+//! Clarke transform (amplitude-invariant) x = (2/3)(x_a + a·x_b + a²·x_c), a = e^{j2π/3}; state
+//! s (bit k = leg k high, k = 0, 1, 2 for a, b, c) gives V_s = the transform of the legs ±1:
+//! six active vectors of length 4/3 at multiples of 60° and V = 0 for 000 and 111. The loop is
+//! error feedback with the real NTF H = b/a applied to the complex error,
+//!
+//! r[n] = Σ_{k≥1} (b_k − a_k)·e[n−k] − Σ_{k≥1} a_k·r[n−k],  y = u + r,  e = V_s − y,
+//!
+//! so V = U + H·E; the quantizer picks s minimizing |y − V_s|² + λ·|V_active|²·T(s_prev, s)
+//! (T = legs that change), the zero vector as the zero state with fewer transitions. With
+//! look-ahead D it picks the first state of the best sequence of D + 1 on the loop's predicted
+//! y (the reference held), the costs summed. Order 1 with H = 1 − z⁻¹ is the hexagon
+//! integrator x ← x + u − V (Luckjiff and Dobson).
+
+use crate::tf::C64;
+
+/// Largest NTF order the loop's fixed-size histories hold.
+pub const MAX_VECTOR_ORDER: usize = 16;
+
+/// Largest look-ahead: 7^(D+1) sequences bound the search (branch and bound prunes most).
+pub const MAX_LOOKAHEAD: usize = 4;
+
+/// |V| of an active vector, in units of the rail.
+pub const ACTIVE_LENGTH: f64 = 4.0 / 3.0;
+
+const SQRT3: f64 = 1.732_050_807_568_877_2;
+
+/// The Clarke transform of three leg values: α = (2x_a − x_b − x_c)/3, β = (x_b − x_c)/√3 (a
+/// common value of the three cancels exactly when they are equal).
+pub fn clarke(x: [f64; 3]) -> C64 {
+    C64::new((2.0 * x[0] - x[1] - x[2]) / 3.0, (x[1] - x[2]) / SQRT3)
+}
+
+/// The legs of state `s`: +1 where its bit is set, −1 elsewhere.
+pub fn legs(s: u8) -> [f64; 3] {
+    [0, 1, 2].map(|k| if s >> k & 1 == 1 { 1.0 } else { -1.0 })
+}
+
+/// V_s, the Clarke transform of the legs of `s`.
+pub fn state_vector(s: u8) -> C64 {
+    clarke(legs(s))
+}
+
+/// Legs that change from state `from` to `to`.
+pub fn transitions(from: u8, to: u8) -> u32 {
+    ((from ^ to) & 0b111).count_ones()
+}
+
+/// The zero state (000 or 111) reached from `prev` with fewer transitions (never a tie: the
+/// two need 3 together).
+pub fn zero_state(prev: u8) -> u8 {
+    if transitions(prev, 0) <= 1 {
+        0
+    } else {
+        0b111
+    }
+}
+
+/// The 7 distinct vectors reachable from `prev`: the zero vector (as [`zero_state`]) first,
+/// then the six active states.
+fn candidates(prev: u8) -> [u8; 7] {
+    [zero_state(prev), 1, 2, 3, 4, 5, 6]
+}
+
+/// The quantizer's cost of state `s` for the loop output `y` after state `prev`.
+pub fn cost(y: C64, prev: u8, s: u8, lambda: f64) -> f64 {
+    (y - state_vector(s)).norm_sqr()
+        + lambda * ACTIVE_LENGTH * ACTIVE_LENGTH * transitions(prev, s) as f64
+}
+
+/// The state of least [`cost`] (the first in [`candidates`]' order on a tie).
+pub fn nearest_state(y: C64, prev: u8, lambda: f64) -> u8 {
+    let mut best = (f64::INFINITY, 0);
+    for s in candidates(prev) {
+        let c = cost(y, prev, s, lambda);
+        if c < best.0 {
+            best = (c, s);
+        }
+    }
+    best.1
+}
+
+/// The loop filter H − 1 on complex errors: the last errors and filter outputs (newest first).
+#[derive(Clone, Copy, Debug, PartialEq)]
+struct Filter {
+    /// c_k = b_k − a_k and a_k for k = 1…n.
+    c: [f64; MAX_VECTOR_ORDER],
+    a: [f64; MAX_VECTOR_ORDER],
+    n: usize,
+    e: [C64; MAX_VECTOR_ORDER],
+    r: [C64; MAX_VECTOR_ORDER],
+}
+
+impl Filter {
+    /// r[n] from the past errors and outputs.
+    fn output(&self) -> C64 {
+        let mut r = C64::new(0.0, 0.0);
+        for k in 0..self.n {
+            r += self.e[k] * self.c[k] - self.r[k] * self.a[k];
+        }
+        r
+    }
+
+    /// Shifts in this tick's error and output.
+    fn push(&mut self, e: C64, r: C64) {
+        if self.n == 0 {
+            return;
+        }
+        self.e.copy_within(0..self.n - 1, 1);
+        self.r.copy_within(0..self.n - 1, 1);
+        self.e[0] = e;
+        self.r[0] = r;
+    }
+}
+
+/// The vector ΔΣ loop (see the module doc).
+#[derive(Clone, Debug, PartialEq)]
+pub struct VectorModulator {
+    filter: Filter,
+    lambda: f64,
+    lookahead: usize,
+    /// The state of the last tick (000 before the first).
+    state: u8,
+}
+
+/// One tick's result.
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct VectorTick {
+    /// The switching state chosen (bit k = leg k high).
+    pub state: u8,
+    /// The loop output y before quantizing.
+    pub y: C64,
+    /// The error e = V_s − y.
+    pub e: C64,
+}
+
+impl VectorModulator {
+    /// The loop for NTF b/a (ascending powers of z⁻¹, b[0] = a[0]), switching penalty λ ≥ 0 and
+    /// look-ahead D ≤ [`MAX_LOOKAHEAD`]. Errors name the parameter.
+    pub fn new(b: &[f64], a: &[f64], lambda: f64, lookahead: usize) -> Result<Self, String> {
+        if !(lambda.is_finite() && lambda >= 0.0) {
+            return Err(format!(
+                "switching_penalty: must be a finite number >= 0, got {lambda}"
+            ));
+        }
+        if lookahead > MAX_LOOKAHEAD {
+            return Err(format!(
+                "lookahead: must be in [0, {MAX_LOOKAHEAD}], got {lookahead}"
+            ));
+        }
+        let ntf = crate::Ntf::from_ba(b, a)?;
+        let (b, a) = (&ntf.b, &ntf.a);
+        let n = b.len().max(a.len()) - 1;
+        if n > MAX_VECTOR_ORDER {
+            return Err(format!(
+                "ntf: order {n} exceeds the vector modulator's maximum {MAX_VECTOR_ORDER}"
+            ));
+        }
+        let at = |v: &[f64], k: usize| v.get(k).copied().unwrap_or(0.0) / a[0];
+        let mut filter = Filter {
+            c: [0.0; MAX_VECTOR_ORDER],
+            a: [0.0; MAX_VECTOR_ORDER],
+            n,
+            e: [C64::new(0.0, 0.0); MAX_VECTOR_ORDER],
+            r: [C64::new(0.0, 0.0); MAX_VECTOR_ORDER],
+        };
+        for k in 0..n {
+            filter.c[k] = at(b, k + 1) - at(a, k + 1);
+            filter.a[k] = at(a, k + 1);
+        }
+        Ok(VectorModulator {
+            filter,
+            lambda,
+            lookahead,
+            state: 0,
+        })
+    }
+
+    /// The state of the last tick.
+    pub fn state(&self) -> u8 {
+        self.state
+    }
+
+    /// One tick with the reference `u` (αβ, units of the rail).
+    pub fn tick(&mut self, u: C64) -> VectorTick {
+        let r = self.filter.output();
+        let y = u + r;
+        let s = if self.lookahead == 0 {
+            nearest_state(y, self.state, self.lambda)
+        } else {
+            self.best_first_state(u, r)
+        };
+        let e = state_vector(s) - y;
+        self.filter.push(e, r);
+        self.state = s;
+        VectorTick { state: s, y, e }
+    }
+
+    /// The first state of the sequence of lookahead + 1 states of least summed cost, the loop
+    /// predicted with `u` held (r: this tick's filter output).
+    fn best_first_state(&self, u: C64, r: C64) -> u8 {
+        let y = u + r;
+        let mut best = (f64::INFINITY, 0u8);
+        for s in candidates(self.state) {
+            let c = cost(y, self.state, s, self.lambda);
+            if c >= best.0 {
+                continue;
+            }
+            let mut f = self.filter;
+            f.push(state_vector(s) - y, r);
+            let rest = self.search(&f, u, s, self.lookahead, best.0 - c);
+            if c + rest < best.0 {
+                best = (c + rest, s);
+            }
+        }
+        best.1
+    }
+
+    /// The least cost of `depth` more states after `prev` from filter state `f` among the
+    /// sequences cheaper than `bound`, or infinity if there is none (branch and bound). Always
+    /// the cost of a sequence, never the bound itself: a bound handed back would compare
+    /// against the caller's best with the rounding of its own subtraction.
+    fn search(&self, f: &Filter, u: C64, prev: u8, depth: usize, bound: f64) -> f64 {
+        if depth == 0 {
+            return 0.0;
+        }
+        let r = f.output();
+        let y = u + r;
+        let mut best = f64::INFINITY;
+        for s in candidates(prev) {
+            let limit = best.min(bound);
+            let c = cost(y, prev, s, self.lambda);
+            if c >= limit {
+                continue;
+            }
+            let mut g = *f;
+            g.push(state_vector(s) - y, r);
+            let total = c + self.search(&g, u, s, depth - 1, limit - c);
+            if total < best {
+                best = total;
+            }
+        }
+        best
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use crate::delsig::synthesize_ntf;
+
+    /// A small deterministic generator of references inside a disc of radius `radius`.
+    fn references(count: usize, radius: f64, seed: u64) -> Vec<C64> {
+        let mut x = seed;
+        let mut next = || {
+            x = x
+                .wrapping_mul(6364136223846793005)
+                .wrapping_add(1442695040888963407);
+            (x >> 11) as f64 / (1u64 << 53) as f64
+        };
+        (0..count)
+            .map(|_| C64::from_polar(radius * next().sqrt(), 2.0 * std::f64::consts::PI * next()))
+            .collect()
+    }
+
+    #[test]
+    fn the_states_are_six_active_vectors_and_two_zeros() {
+        for s in 0..8u8 {
+            let v = state_vector(s);
+            if s == 0 || s == 7 {
+                assert_eq!(v, C64::new(0.0, 0.0));
+            } else {
+                assert!((v.norm() - ACTIVE_LENGTH).abs() < 1e-15, "{s}: {v}");
+                let sixths = v.arg() / (std::f64::consts::PI / 3.0);
+                assert!((sixths - sixths.round()).abs() < 1e-12, "{s}: {v}");
+            }
+        }
+        // the transform of a common value vanishes exactly
+        assert_eq!(clarke([0.3, 0.3, 0.3]), C64::new(0.0, 0.0));
+    }
+
+    #[test]
+    fn the_zero_vector_is_the_zero_state_with_fewer_transitions() {
+        assert_eq!(zero_state(0b011), 0b111);
+        assert_eq!(zero_state(0b100), 0);
+        assert_eq!(zero_state(0), 0);
+        assert_eq!(zero_state(0b111), 0b111);
+        // a reference at the origin from state 110 goes to 111 (one leg), not 000 (two)
+        assert_eq!(nearest_state(C64::new(0.0, 0.0), 0b110, 0.0), 0b111);
+    }
+
+    /// Order 1, H = 1 − z⁻¹, is the hexagon integrator x ← x + u − V, V the nearest vector to
+    /// x + u (written out here on its own).
+    #[test]
+    fn order_one_is_the_hexagon_integrator() {
+        let mut m = VectorModulator::new(&[1.0, -1.0], &[1.0], 0.0, 0).unwrap();
+        let (mut x, mut prev) = (C64::new(0.0, 0.0), 0u8);
+        for u in references(20_000, 1.1, 7) {
+            let w = x + u;
+            let s = nearest_state(w, prev, 0.0);
+            x = w - state_vector(s);
+            prev = s;
+            assert_eq!(m.tick(u).state, s);
+        }
+    }
+
+    /// A constant reference: the integrator's state stays bounded, so the mean vector over N
+    /// ticks is the reference within that bound / N; for u = V₁/3 the sequence is periodic
+    /// (0, V₁, 0) and its mean over the period is u exactly.
+    #[test]
+    fn a_constant_reference_is_the_mean_of_its_vectors() {
+        let mut m = VectorModulator::new(&[1.0, -1.0], &[1.0], 0.0, 0).unwrap();
+        let u = state_vector(1) / 3.0;
+        let period: Vec<u8> = (0..3).map(|_| m.tick(u).state).collect();
+        let sum: C64 = period.iter().map(|&s| state_vector(s)).sum();
+        assert!((sum / 3.0 - u).norm() < 1e-15, "{period:?}");
+        for (u, n) in [
+            (C64::new(0.41, -0.27), 10_000),
+            (C64::new(-0.9, 0.3), 30_000),
+        ] {
+            let mut m = VectorModulator::new(&[1.0, -1.0], &[1.0], 0.0, 0).unwrap();
+            let sum: C64 = (0..n).map(|_| state_vector(m.tick(u).state)).sum();
+            // |x| stays within the hexagon's circumradius (4/3) of the origin
+            assert!(
+                (sum / n as f64 - u).norm() <= ACTIVE_LENGTH / n as f64,
+                "{u}"
+            );
+        }
+    }
+
+    /// V = U + H·E in αβ on random references, for the hexagon integrator, a DELSIG NTF and an
+    /// FIR NTF, with and without penalty and look-ahead (the identity holds for any choice).
+    #[test]
+    fn the_vectors_are_the_reference_plus_the_shaped_error() {
+        let (b4, a4) = synthesize_ntf(4, 32.0, 0, 1.5, 0.0).unwrap().to_ba();
+        let cases: Vec<(Vec<f64>, Vec<f64>, f64, usize)> = vec![
+            (vec![1.0, -1.0], vec![1.0], 0.0, 0),
+            (b4.clone(), a4.clone(), 0.0, 0),
+            (b4, a4, 0.05, 2),
+            (vec![1.0, -1.6, 0.7], vec![1.0], 0.0, 1),
+        ];
+        for (b, a, lambda, d) in cases {
+            let mut m = VectorModulator::new(&b, &a, lambda, d).unwrap();
+            let u = references(3000, 0.5, 3);
+            let (mut v, mut e) = (Vec::new(), Vec::new());
+            for &x in &u {
+                let t = m.tick(x);
+                v.push(state_vector(t.state));
+                e.push(t.e);
+            }
+            // H·E by direct-form filtering of the errors, written out here
+            let mut he = vec![C64::new(0.0, 0.0); e.len()];
+            for n in 0..e.len() {
+                let mut acc = C64::new(0.0, 0.0);
+                for (k, bk) in b.iter().enumerate().take(n + 1) {
+                    acc += e[n - k] * *bk;
+                }
+                for (k, ak) in a.iter().enumerate().skip(1).take(n) {
+                    acc -= he[n - k] * *ak;
+                }
+                he[n] = acc / a[0];
+            }
+            let worst = (0..u.len())
+                .map(|n| (v[n] - u[n] - he[n]).norm())
+                .fold(0.0, f64::max);
+            assert!(worst < 1e-9, "b = {b:?}: |V − U − H·E| up to {worst:e}");
+        }
+    }
+
+    /// The legs' common value does not change a state's differential voltages, and a common
+    /// value added to the leg references (exact here: dyadic numbers) changes no state.
+    #[test]
+    fn the_zero_sequence_of_the_reference_has_no_effect() {
+        let legs_ref = |k: usize| {
+            let t = k as f64 / 64.0;
+            [
+                0.5 * (t / 8.0).sin(),
+                0.5 * (t / 8.0 - 2.0).sin(),
+                0.5 * (t / 8.0 + 2.0).sin(),
+            ]
+            .map(|x| (x * 1024.0).round() / 1024.0)
+        };
+        let mut plain = VectorModulator::new(&[1.0, -1.0], &[1.0], 0.0, 0).unwrap();
+        let mut shifted = plain.clone();
+        for k in 0..5000 {
+            let x = legs_ref(k);
+            let v0 = ((k % 7) as f64 - 3.0) / 16.0;
+            let s = plain.tick(clarke(x)).state;
+            assert_eq!(shifted.tick(clarke(x.map(|c| c + v0))).state, s, "tick {k}");
+        }
+        for s in 0..8u8 {
+            let l = legs(s);
+            let lifted = l.map(|x| x + 0.25);
+            assert_eq!(clarke(l), clarke(lifted), "{s}");
+        }
+    }
+
+    #[test]
+    fn a_switching_penalty_trades_error_for_fewer_transitions() {
+        let u: Vec<C64> = (0..20_000)
+            .map(|k| C64::from_polar(0.8, 2.0 * std::f64::consts::PI * k as f64 / 2000.0))
+            .collect();
+        let run = |lambda: f64| {
+            let mut m = VectorModulator::new(&[1.0, -1.0], &[1.0], lambda, 0).unwrap();
+            let mut prev = 0;
+            let mut count = 0;
+            for &x in &u {
+                let s = m.tick(x).state;
+                count += transitions(prev, s);
+                prev = s;
+            }
+            count
+        };
+        let (free, penalized) = (run(0.0), run(0.2));
+        assert!(
+            penalized < free,
+            "{penalized} transitions with λ = 0.2, {free} without"
+        );
+    }
+
+    #[test]
+    fn look_ahead_zero_is_the_nearest_vector_and_d_steps_differ() {
+        let (b, a) = synthesize_ntf(2, 32.0, 0, 1.5, 0.0).unwrap().to_ba();
+        let mut d0 = VectorModulator::new(&b, &a, 0.0, 0).unwrap();
+        let mut d2 = VectorModulator::new(&b, &a, 0.0, 2).unwrap();
+        let mut reference = VectorModulator::new(&b, &a, 0.0, 0).unwrap();
+        let mut differ = 0;
+        for u in references(5000, 0.7, 11) {
+            let t = d0.tick(u);
+            let r = reference.filter.output();
+            assert_eq!(t.state, nearest_state(u + r, reference.state, 0.0));
+            reference.tick(u);
+            differ += (d2.tick(u).state != t.state) as usize;
+        }
+        assert!(
+            differ > 0,
+            "look-ahead 2 chose as the nearest vector on every tick"
+        );
+    }
+
+    /// One tick with the state `s` imposed: its cost and the loop after it.
+    fn forced(m: &mut VectorModulator, u: C64, s: u8) -> f64 {
+        let r = m.filter.output();
+        let y = u + r;
+        let c = cost(y, m.state, s, m.lambda);
+        m.filter.push(state_vector(s) - y, r);
+        m.state = s;
+        c
+    }
+
+    /// Look-ahead D against the exhaustive search over every sequence of D + 1 vectors (no
+    /// pruning): the first state of the cheapest sequence.
+    #[test]
+    fn look_ahead_picks_the_first_state_of_the_cheapest_sequence() {
+        let (b, a) = synthesize_ntf(3, 32.0, 0, 1.5, 0.0).unwrap().to_ba();
+        for (d, lambda) in [(1, 0.0), (2, 0.0), (2, 0.1)] {
+            let mut m = VectorModulator::new(&b, &a, lambda, d).unwrap();
+            for u in references(400, 0.7, 5) {
+                // the cheapest sequence starting with each first state
+                let mut by_first = [f64::INFINITY; 8];
+                let mut stack = vec![(m.clone(), 0.0, None::<u8>, 0usize)];
+                while let Some((state, acc, first, depth)) = stack.pop() {
+                    if depth == d + 1 {
+                        let f = first.unwrap() as usize;
+                        by_first[f] = by_first[f].min(acc);
+                        continue;
+                    }
+                    for s in candidates(state.state) {
+                        let mut next = state.clone();
+                        let c = forced(&mut next, u, s);
+                        stack.push((next, acc + c, first.or(Some(s)), depth + 1));
+                    }
+                }
+                let cheapest = by_first.iter().cloned().fold(f64::INFINITY, f64::min);
+                let got = m.tick(u).state;
+                assert!(
+                    by_first[got as usize] <= cheapest * (1.0 + 1e-12),
+                    "D = {d}, λ = {lambda}: chose {got} ({}), the cheapest costs {cheapest}",
+                    by_first[got as usize]
+                );
+            }
+        }
+    }
+
+    #[test]
+    fn bad_parameters_are_named() {
+        let e = VectorModulator::new(&[1.0, -1.0], &[1.0], -0.1, 0).unwrap_err();
+        assert!(e.starts_with("switching_penalty:"), "{e}");
+        let e = VectorModulator::new(&[1.0, -1.0], &[1.0], f64::NAN, 0).unwrap_err();
+        assert!(e.starts_with("switching_penalty:"), "{e}");
+        let e = VectorModulator::new(&[1.0, -1.0], &[1.0], 0.0, MAX_LOOKAHEAD + 1).unwrap_err();
+        assert!(e.starts_with("lookahead:"), "{e}");
+        assert!(VectorModulator::new(&[1.0; 20], &[1.0], 0.0, 0).is_err());
+    }
+}
