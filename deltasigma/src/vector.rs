@@ -30,19 +30,39 @@ const SQRT3: f64 = 1.732_050_807_568_877_2;
 
 /// The Clarke transform of three leg values: α = (2x_a − x_b − x_c)/3, β = (x_b − x_c)/√3 (a
 /// common value of the three cancels exactly when they are equal).
-pub fn clarke(x: [f64; 3]) -> C64 {
+pub const fn clarke(x: [f64; 3]) -> C64 {
     C64::new((2.0 * x[0] - x[1] - x[2]) / 3.0, (x[1] - x[2]) / SQRT3)
 }
 
 /// The legs of state `s`: +1 where its bit is set, −1 elsewhere.
-pub fn legs(s: u8) -> [f64; 3] {
-    [0, 1, 2].map(|k| if s >> k & 1 == 1 { 1.0 } else { -1.0 })
+pub const fn legs(s: u8) -> [f64; 3] {
+    [leg(s, 0), leg(s, 1), leg(s, 2)]
+}
+
+const fn leg(s: u8, k: u8) -> f64 {
+    if s >> k & 1 == 1 {
+        1.0
+    } else {
+        -1.0
+    }
 }
 
 /// V_s, the Clarke transform of the legs of `s`.
+#[inline]
 pub fn state_vector(s: u8) -> C64 {
-    clarke(legs(s))
+    VECTORS[(s & 0b111) as usize]
 }
+
+/// The eight V_s, [`clarke`] of [`legs`] evaluated by the compiler.
+const VECTORS: [C64; 8] = {
+    let mut v = [C64::new(0.0, 0.0); 8];
+    let mut s = 0;
+    while s < 8 {
+        v[s] = clarke(legs(s as u8));
+        s += 1;
+    }
+    v
+};
 
 /// Legs that change from state `from` to `to`.
 pub fn transitions(from: u8, to: u8) -> u32 {
@@ -83,36 +103,47 @@ pub fn nearest_state(y: C64, prev: u8, lambda: f64) -> u8 {
     best.1
 }
 
-/// The loop filter H − 1 on complex errors: the last errors and filter outputs (newest first).
+/// The loop filter H − 1 on complex errors: the last n errors and filter outputs, newest
+/// first, in rings written twice (at h and h + n) so that the n newest are one slice.
 #[derive(Clone, Copy, Debug, PartialEq)]
 struct Filter {
     /// c_k = b_k − a_k and a_k for k = 1…n.
     c: [f64; MAX_VECTOR_ORDER],
     a: [f64; MAX_VECTOR_ORDER],
     n: usize,
-    e: [C64; MAX_VECTOR_ORDER],
-    r: [C64; MAX_VECTOR_ORDER],
+    /// The ring position of the newest entry.
+    h: usize,
+    e: [C64; 2 * MAX_VECTOR_ORDER],
+    r: [C64; 2 * MAX_VECTOR_ORDER],
 }
 
 impl Filter {
     /// r[n] from the past errors and outputs.
+    #[inline]
     fn output(&self) -> C64 {
-        let mut r = C64::new(0.0, 0.0);
+        let (e, r) = (
+            &self.e[self.h..self.h + self.n],
+            &self.r[self.h..self.h + self.n],
+        );
+        let mut acc = C64::new(0.0, 0.0);
         for k in 0..self.n {
-            r += self.e[k] * self.c[k] - self.r[k] * self.a[k];
+            acc += e[k] * self.c[k] - r[k] * self.a[k];
         }
-        r
+        acc
     }
 
     /// Shifts in this tick's error and output.
+    #[inline]
     fn push(&mut self, e: C64, r: C64) {
         if self.n == 0 {
             return;
         }
-        self.e.copy_within(0..self.n - 1, 1);
-        self.r.copy_within(0..self.n - 1, 1);
-        self.e[0] = e;
-        self.r[0] = r;
+        self.h = if self.h == 0 { self.n - 1 } else { self.h - 1 };
+        let (h, n) = (self.h, self.n);
+        self.e[h] = e;
+        self.e[h + n] = e;
+        self.r[h] = r;
+        self.r[h + n] = r;
     }
 }
 
@@ -120,6 +151,9 @@ impl Filter {
 #[derive(Clone, Debug, PartialEq)]
 pub struct VectorModulator {
     filter: Filter,
+    /// g_m, m = 1…MAX_LOOKAHEAD: the impulse response of H − 1 (how an error e_i moves the
+    /// filter output m ticks later), for the look-ahead's predictions.
+    impulse: [f64; MAX_LOOKAHEAD + 1],
     lambda: f64,
     lookahead: usize,
     /// The state of the last tick (000 before the first).
@@ -164,15 +198,26 @@ impl VectorModulator {
             c: [0.0; MAX_VECTOR_ORDER],
             a: [0.0; MAX_VECTOR_ORDER],
             n,
-            e: [C64::new(0.0, 0.0); MAX_VECTOR_ORDER],
-            r: [C64::new(0.0, 0.0); MAX_VECTOR_ORDER],
+            h: 0,
+            e: [C64::new(0.0, 0.0); 2 * MAX_VECTOR_ORDER],
+            r: [C64::new(0.0, 0.0); 2 * MAX_VECTOR_ORDER],
         };
         for k in 0..n {
             filter.c[k] = at(b, k + 1) - at(a, k + 1);
             filter.a[k] = at(a, k + 1);
         }
+        // g_m: the filter's outputs after a unit error at lag 0 from rest.
+        let mut impulse = [0.0; MAX_LOOKAHEAD + 1];
+        let mut probe = filter;
+        probe.push(C64::new(1.0, 0.0), C64::new(0.0, 0.0));
+        for g in impulse.iter_mut().skip(1) {
+            let r = probe.output();
+            *g = r.re;
+            probe.push(C64::new(0.0, 0.0), r);
+        }
         Ok(VectorModulator {
             filter,
+            impulse,
             lambda,
             lookahead,
             state: 0,
@@ -200,34 +245,48 @@ impl VectorModulator {
     }
 
     /// The first state of the sequence of lookahead + 1 states of least summed cost, the loop
-    /// predicted with `u` held (r: this tick's filter output).
+    /// predicted with `u` held (r: this tick's filter output). By superposition the filter
+    /// output j ticks ahead is z_j (its response to the past, future errors 0) plus
+    /// Σ_{i<j} g_{j−i}·e_i, so a candidate sequence needs only its own errors, not a copy of
+    /// the filter per branch.
     fn best_first_state(&self, u: C64, r: C64) -> u8 {
-        let y = u + r;
+        let d = self.lookahead;
+        let mut z = [C64::new(0.0, 0.0); MAX_LOOKAHEAD + 1];
+        z[0] = r;
+        let mut free = self.filter;
+        free.push(C64::new(0.0, 0.0), r);
+        for zj in z.iter_mut().take(d + 1).skip(1) {
+            *zj = free.output();
+            free.push(C64::new(0.0, 0.0), *zj);
+        }
+        let mut errors = [C64::new(0.0, 0.0); MAX_LOOKAHEAD + 1];
         let mut best = (f64::INFINITY, 0u8);
         for s in candidates(self.state) {
-            let c = cost(y, self.state, s, self.lambda);
+            let c = cost(u + r, self.state, s, self.lambda);
             if c >= best.0 {
                 continue;
             }
-            let mut f = self.filter;
-            f.push(state_vector(s) - y, r);
-            let rest = self.search(&f, u, s, self.lookahead, best.0 - c);
-            if c + rest < best.0 {
-                best = (c + rest, s);
+            errors[0] = state_vector(s) - (u + r);
+            let total = c + self.search(&z, &mut errors, u, s, 1, best.0 - c);
+            if total < best.0 {
+                best = (total, s);
             }
         }
         best.1
     }
 
-    /// The least cost of `depth` more states after `prev` from filter state `f` among the
-    /// sequences cheaper than `bound`, or infinity if there is none (branch and bound). Always
-    /// the cost of a sequence, never the bound itself: a bound handed back would compare
-    /// against the caller's best with the rounding of its own subtraction.
-    fn search(&self, f: &Filter, u: C64, prev: u8, depth: usize, bound: f64) -> f64 {
-        if depth == 0 {
+    /// The least cost of the states j…lookahead after `prev`, given the errors of the states
+    /// before j, among the sequences cheaper than `bound`, or infinity if there is none (branch
+    /// and bound). Always the cost of a sequence, never the bound itself: a bound handed back
+    /// would compare against the caller's best with the rounding of its own subtraction.
+    fn search(&self, z: &[C64], errors: &mut [C64], u: C64, prev: u8, j: usize, bound: f64) -> f64 {
+        if j > self.lookahead {
             return 0.0;
         }
-        let r = f.output();
+        let mut r = z[j];
+        for (i, e) in errors.iter().enumerate().take(j) {
+            r += e * self.impulse[j - i];
+        }
         let y = u + r;
         let mut best = f64::INFINITY;
         for s in candidates(prev) {
@@ -236,9 +295,8 @@ impl VectorModulator {
             if c >= limit {
                 continue;
             }
-            let mut g = *f;
-            g.push(state_vector(s) - y, r);
-            let total = c + self.search(&g, u, s, depth - 1, limit - c);
+            errors[j] = state_vector(s) - y;
+            let total = c + self.search(z, errors, u, s, j + 1, limit - c);
             if total < best {
                 best = total;
             }
@@ -481,6 +539,34 @@ mod tests {
                     "D = {d}, λ = {lambda}: chose {got} ({}), the cheapest costs {cheapest}",
                     by_first[got as usize]
                 );
+            }
+        }
+    }
+
+    /// ns per tick for order 1 and 4 and look-ahead 0…3 (a 50 Hz reference of 0.8 at 100 kHz),
+    /// beside a per-leg tick's figure (`cargo test --release -p deltasigma bench_vector --
+    /// --ignored --nocapture`).
+    #[test]
+    #[ignore]
+    fn bench_vector_tick() {
+        let (b4, a4) = synthesize_ntf(4, 32.0, 0, 1.5, 0.0).unwrap().to_ba();
+        let u: Vec<C64> = (0..2000)
+            .map(|k| C64::from_polar(0.8, 2.0 * std::f64::consts::PI * k as f64 / 2000.0))
+            .collect();
+        for (name, b, a) in [
+            ("order 1", vec![1.0, -1.0], vec![1.0]),
+            ("DELSIG 4", b4, a4),
+        ] {
+            for d in 0..=3 {
+                let mut m = VectorModulator::new(&b, &a, 0.0, d).unwrap();
+                let ticks = if d < 2 { 2_000_000 } else { 200_000 };
+                let t0 = std::time::Instant::now();
+                let mut acc = 0u32;
+                for k in 0..ticks {
+                    acc += m.tick(std::hint::black_box(u[k % 2000])).state as u32;
+                }
+                let ns = t0.elapsed().as_secs_f64() * 1e9 / ticks as f64;
+                eprintln!("{name}, look-ahead {d}: {ns:.1} ns/tick ({acc})");
             }
         }
     }
