@@ -87,6 +87,9 @@ impl ThreePhaseSource {
 /// The three phases of `w` at τ with the zero sequence `kind` (rail `rail`) added.
 fn injected_phases(w: &Waveform, kind: ZeroSequence, rail: f64, tau: f64) -> [f64; 3] {
     let v = w.voltages(tau);
+    if kind == ZeroSequence::None {
+        return v; // not even + 0.0, which would turn a −0 into +0
+    }
     zs::inject(v, zs::offset(kind, w, tau, v, rail))
 }
 
@@ -237,8 +240,12 @@ impl CoSimModel for ThreePhaseSource {
     fn output_derivative(&self, r: u32, _order: u32) -> f64 {
         let (w, tau) = (&self.waveform, self.tau);
         let d = w.voltage_derivatives(tau);
-        let d0 = zs::offset_derivative(self.injection, w, tau, w.voltages(tau), d);
-        let d = d.map(|x| x + d0);
+        let d = if self.injection == ZeroSequence::None {
+            d
+        } else {
+            let d0 = zs::offset_derivative(self.injection, w, tau, w.voltages(tau), d);
+            d.map(|x| x + d0)
+        };
         match r {
             vr::V_A | vr::V_REF => d[0],
             vr::V_B => d[1],
