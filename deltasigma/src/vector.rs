@@ -103,6 +103,25 @@ pub fn nearest_state(y: C64, prev: u8, lambda: f64) -> u8 {
     best.1
 }
 
+/// [`nearest_state`] for λ = 0 by projections: every active vector has |V|² = 16/9, so the
+/// nearest active one has the largest y·V, and it is nearer than the zero vector iff
+/// y·V > 8/9 (|y − V|² < |y|²). Equal to the cost comparison but for the rounding of exact ties.
+pub fn nearest_vector(y: C64, prev: u8) -> u8 {
+    let mut best = (f64::NEG_INFINITY, 0u8);
+    for s in 1..7u8 {
+        let v = VECTORS[s as usize];
+        let dot = y.re * v.re + y.im * v.im;
+        if dot > best.0 {
+            best = (dot, s);
+        }
+    }
+    if best.0 > 8.0 / 9.0 {
+        best.1
+    } else {
+        zero_state(prev)
+    }
+}
+
 /// The loop filter H − 1 on complex errors: the last n errors and filter outputs, newest
 /// first, in rings written twice (at h and h + n) so that the n newest are one slice.
 #[derive(Clone, Copy, Debug, PartialEq)]
@@ -233,7 +252,9 @@ impl VectorModulator {
     pub fn tick(&mut self, u: C64) -> VectorTick {
         let r = self.filter.output();
         let y = u + r;
-        let s = if self.lookahead == 0 {
+        let s = if self.lookahead == 0 && self.lambda == 0.0 {
+            nearest_vector(y, self.state)
+        } else if self.lookahead == 0 {
             nearest_state(y, self.state, self.lambda)
         } else {
             self.best_first_state(u, r)
@@ -569,6 +590,25 @@ mod tests {
                 eprintln!("{name}, look-ahead {d}: {ns:.1} ns/tick ({acc})");
             }
         }
+    }
+
+    /// The projection test picks the state of least cost (a state of equal cost to rounding
+    /// where two are tied).
+    #[test]
+    fn the_nearest_vector_by_projection_is_the_cheapest() {
+        for (k, y) in references(100_000, 1.6, 17).into_iter().enumerate() {
+            let prev = (k % 8) as u8;
+            let (fast, full) = (nearest_vector(y, prev), nearest_state(y, prev, 0.0));
+            let (cf, cs) = (cost(y, prev, fast, 0.0), cost(y, prev, full, 0.0));
+            assert!(
+                fast == full || (cf - cs).abs() <= 1e-12 * cs.max(1e-300),
+                "{y}: {fast} against {full}"
+            );
+        }
+        // on the boundary between V1 and the zero vector (y·V1 = 8/9) the zero vector wins, as in
+        // the cost comparison's order
+        assert_eq!(nearest_vector(C64::new(2.0 / 3.0, 0.0), 0), 0);
+        assert_eq!(nearest_state(C64::new(2.0 / 3.0, 0.0), 0, 0.0), 0);
     }
 
     #[test]
