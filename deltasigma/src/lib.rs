@@ -10,6 +10,7 @@ pub mod clock;
 pub mod delsig;
 pub mod design;
 pub mod fir;
+mod gauss;
 pub mod leg;
 pub mod modulator;
 pub mod noise;

@@ -11,6 +11,7 @@
 //! dither; it is part of e, so it is shaped by H like the quantization error rather than
 //! added to the output.
 
+use crate::gauss::Gauss;
 use crate::tf;
 
 /// Largest NTF order the fixed-size state holds.
@@ -42,67 +43,6 @@ fn fast_floor(x: f64) -> f64 {
         t - 1.0
     } else {
         t
-    }
-}
-
-/// xoshiro256** (Blackman & Vigna), seeded through splitmix64: small, fast, reproducible
-/// across platforms, and its 256-bit state is easy to save exactly.
-#[derive(Clone, Debug, PartialEq)]
-struct Rng {
-    s: [u64; 4],
-}
-
-impl Rng {
-    fn from_seed(seed: i32) -> Self {
-        let mut x = seed as i64 as u64;
-        let mut next = || {
-            x = x.wrapping_add(0x9E37_79B9_7F4A_7C15);
-            let mut z = x;
-            z = (z ^ (z >> 30)).wrapping_mul(0xBF58_476D_1CE4_E5B9);
-            z = (z ^ (z >> 27)).wrapping_mul(0x94D0_49BB_1331_11EB);
-            z ^ (z >> 31)
-        };
-        Rng {
-            s: [next(), next(), next(), next()],
-        }
-    }
-
-    #[inline]
-    fn next_u64(&mut self) -> u64 {
-        let s = &mut self.s;
-        let result = s[1].wrapping_mul(5).rotate_left(7).wrapping_mul(9);
-        let t = s[1] << 17;
-        s[2] ^= s[0];
-        s[3] ^= s[1];
-        s[1] ^= s[2];
-        s[0] ^= s[3];
-        s[2] ^= t;
-        s[3] = s[3].rotate_left(45);
-        result
-    }
-}
-
-/// Standard normal pairs by Box–Muller (fixed cost per pair, unlike the polar method's
-/// rejection loop); the second value of each pair is cached.
-#[derive(Clone, Debug, PartialEq)]
-pub(crate) struct Gauss {
-    rng: Rng,
-    spare: Option<f64>,
-}
-
-impl Gauss {
-    fn next(&mut self) -> f64 {
-        if let Some(z) = self.spare.take() {
-            return z;
-        }
-        const SCALE: f64 = 1.0 / (1u64 << 53) as f64;
-        // u1 in (0, 1] so ln(u1) is finite; u2 in [0, 1).
-        let u1 = ((self.rng.next_u64() >> 11) + 1) as f64 * SCALE;
-        let u2 = (self.rng.next_u64() >> 11) as f64 * SCALE;
-        let r = (-2.0 * u1.ln()).sqrt();
-        let (s, c) = (2.0 * std::f64::consts::PI * u2).sin_cos();
-        self.spare = Some(r * s);
-        r * c
     }
 }
 
@@ -199,10 +139,7 @@ impl Modulator {
             levels,
             dither,
             seed,
-            gauss: Gauss {
-                rng: Rng::from_seed(seed),
-                spare: None,
-            },
+            gauss: Gauss::new(seed),
             errors: [0.0; MAX_ORDER],
             pos: 0,
         })
@@ -328,10 +265,7 @@ impl Modulator {
         self.s = [0.0; MAX_ORDER + 1];
         self.errors = [0.0; MAX_ORDER];
         self.pos = 0;
-        self.gauss = Gauss {
-            rng: Rng::from_seed(self.seed),
-            spare: None,
-        };
+        self.gauss = Gauss::new(self.seed);
     }
 
     /// Whether the quantizer is binary and runs without dither (the commonest loop).
@@ -363,14 +297,7 @@ impl Modulator {
     pub fn state(&self) -> Vec<f64> {
         let mut v = Vec::with_capacity(self.state_len());
         v.extend_from_slice(&self.s[..self.n]);
-        for &w in &self.gauss.rng.s {
-            v.push((w >> 32) as f64);
-            v.push((w & 0xFFFF_FFFF) as f64);
-        }
-        match self.gauss.spare {
-            Some(z) => v.extend_from_slice(&[1.0, z]),
-            None => v.extend_from_slice(&[0.0, 0.0]),
-        }
+        self.gauss.save(&mut v);
         v.extend((1..=MAX_ORDER).rev().map(|k| self.error_back(k)));
         v.push(self.pos.min(MAX_ORDER) as f64);
         v
@@ -390,23 +317,7 @@ impl Modulator {
         if filt.iter().any(|v| !v.is_finite()) {
             return Err("state: non-finite filter state".into());
         }
-        let mut words = [0u64; 4];
-        for (k, w) in words.iter_mut().enumerate() {
-            let (hi, lo) = (rest[2 * k], rest[2 * k + 1]);
-            let ok = |h: f64| (0.0..4294967296.0).contains(&h) && h.fract() == 0.0;
-            if !ok(hi) || !ok(lo) {
-                return Err("state: corrupt PRNG words".into());
-            }
-            *w = ((hi as u64) << 32) | lo as u64;
-        }
-        if words == [0; 4] {
-            return Err("state: PRNG state must not be all zero".into());
-        }
-        let spare = match (rest[8], rest[9]) {
-            (0.0, _) => None,
-            (f, z) if f == 1.0 && z.is_finite() => Some(z),
-            _ => return Err("state: corrupt dither spare".into()),
-        };
+        let gauss = Gauss::load(&rest[..Gauss::STATE_LEN])?;
         let (errors, seen) = (&rest[10..10 + MAX_ORDER], rest[10 + MAX_ORDER]);
         if errors.iter().any(|v| !v.is_finite())
             || !(0.0..=MAX_ORDER as f64).contains(&seen)
@@ -416,10 +327,7 @@ impl Modulator {
         }
         self.s[..self.n].copy_from_slice(filt);
         self.s[self.n..].fill(0.0);
-        self.gauss = Gauss {
-            rng: Rng { s: words },
-            spare,
-        };
+        self.gauss = gauss;
         // Newest last: ring position `seen` (mod MAX_ORDER) follows the newest.
         self.pos = seen as usize;
         for (k, &e) in errors.iter().rev().enumerate() {
@@ -647,10 +555,7 @@ mod tests {
         let r1 = run(7);
         assert_eq!(r1, run(7));
         assert_ne!(r1, run(8));
-        let mut g = Gauss {
-            rng: Rng::from_seed(1),
-            spare: None,
-        };
+        let mut g = Gauss::new(1);
         let xs: Vec<f64> = (0..N).map(|_| g.next()).collect();
         let mean = xs.iter().sum::<f64>() / N as f64;
         let var = xs.iter().map(|x| (x - mean).powi(2)).sum::<f64>() / N as f64;

@@ -15,6 +15,7 @@
 //! y (the reference held), the costs summed. Order 1 with H = 1 − z⁻¹ is the hexagon
 //! integrator x ← x + u − V (Luckjiff and Dobson).
 
+use crate::gauss::Gauss;
 use crate::tf::C64;
 
 /// Largest NTF order the loop's fixed-size histories hold.
@@ -177,6 +178,11 @@ pub struct VectorModulator {
     lookahead: usize,
     /// The state of the last tick (000 before the first).
     state: u8,
+    /// RMS of the Gaussian dither on each of α and β of the quantizer's input (0 = none), its
+    /// seed and generator: part of e, so shaped by H like the quantization error.
+    dither: f64,
+    seed: i32,
+    gauss: Gauss,
 }
 
 /// One tick's result.
@@ -240,7 +246,91 @@ impl VectorModulator {
             lambda,
             lookahead,
             state: 0,
+            dither: 0.0,
+            seed: 0,
+            gauss: Gauss::new(0),
         })
+    }
+
+    /// The same loop with Gaussian dither of RMS `dither` per component, generator `seed`.
+    pub fn with_dither(mut self, dither: f64, seed: i32) -> Result<Self, String> {
+        if !(dither.is_finite() && dither >= 0.0) {
+            return Err(format!(
+                "dither: must be a finite number >= 0, got {dither}"
+            ));
+        }
+        self.dither = dither;
+        self.seed = seed;
+        self.gauss = Gauss::new(seed);
+        Ok(self)
+    }
+
+    /// Back to the state right after construction (the loop at rest, state 000, the dither's
+    /// generator reseeded): the recovery from an overload.
+    pub fn reset(&mut self) {
+        let n = self.filter.n;
+        self.filter.e = [C64::new(0.0, 0.0); 2 * MAX_VECTOR_ORDER];
+        self.filter.r = [C64::new(0.0, 0.0); 2 * MAX_VECTOR_ORDER];
+        self.filter.h = 0;
+        debug_assert_eq!(self.filter.n, n);
+        self.state = 0;
+        self.gauss = Gauss::new(self.seed);
+    }
+
+    /// Length of [`VectorModulator::state`]: the n newest errors and filter outputs (α, β
+    /// each, newest first), the last switching state, the dither's generator.
+    pub fn state_len(&self) -> usize {
+        4 * self.filter.n + 1 + Gauss::STATE_LEN
+    }
+
+    /// The complete dynamic state, as finite f64 values.
+    pub fn dynamic_state(&self) -> Vec<f64> {
+        let f = &self.filter;
+        let mut v = Vec::with_capacity(self.state_len());
+        for ring in [&f.e, &f.r] {
+            for z in &ring[f.h..f.h + f.n] {
+                v.extend_from_slice(&[z.re, z.im]);
+            }
+        }
+        v.push(self.state as f64);
+        self.gauss.save(&mut v);
+        v
+    }
+
+    /// Restores a [`VectorModulator::dynamic_state`] of a loop with the same NTF; validated
+    /// first, left unchanged on error.
+    pub fn set_dynamic_state(&mut self, st: &[f64]) -> Result<(), String> {
+        if st.len() != self.state_len() {
+            return Err(format!(
+                "state: expected {} values, got {}",
+                self.state_len(),
+                st.len()
+            ));
+        }
+        let n = self.filter.n;
+        let (history, rest) = st.split_at(4 * n);
+        if history.iter().any(|x| !x.is_finite()) {
+            return Err("state: non-finite loop filter history".into());
+        }
+        let s = rest[0];
+        if !(0.0..8.0).contains(&s) || s.fract() != 0.0 {
+            return Err(format!("state: switching state must be 0..7, got {s}"));
+        }
+        let gauss = Gauss::load(&rest[1..])?;
+        let mut f = self.filter;
+        f.h = 0;
+        for k in 0..n {
+            let e = C64::new(history[2 * k], history[2 * k + 1]);
+            let r = C64::new(history[2 * (n + k)], history[2 * (n + k) + 1]);
+            f.e[k] = e;
+            f.e[k + n] = e;
+            f.r[k] = r;
+            f.r[k + n] = r;
+        }
+        self.filter = f;
+        self.state = s as u8;
+        self.gauss = gauss;
+        Ok(())
     }
 
     /// The state of the last tick.
@@ -252,12 +342,18 @@ impl VectorModulator {
     pub fn tick(&mut self, u: C64) -> VectorTick {
         let r = self.filter.output();
         let y = u + r;
-        let s = if self.lookahead == 0 && self.lambda == 0.0 {
-            nearest_vector(y, self.state)
-        } else if self.lookahead == 0 {
-            nearest_state(y, self.state, self.lambda)
+        let d = if self.dither > 0.0 {
+            let (x, z) = (self.gauss.next(), self.gauss.next());
+            C64::new(self.dither * x, self.dither * z)
         } else {
-            self.best_first_state(u, r)
+            C64::new(0.0, 0.0)
+        };
+        let s = if self.lookahead == 0 && self.lambda == 0.0 {
+            nearest_vector(y + d, self.state)
+        } else if self.lookahead == 0 {
+            nearest_state(y + d, self.state, self.lambda)
+        } else {
+            self.best_first_state(u, r, d)
         };
         let e = state_vector(s) - y;
         self.filter.push(e, r);
@@ -266,11 +362,12 @@ impl VectorModulator {
     }
 
     /// The first state of the sequence of lookahead + 1 states of least summed cost, the loop
-    /// predicted with `u` held (r: this tick's filter output). By superposition the filter
+    /// predicted with `u` held (r: this tick's filter output, `dither` this tick's dither on
+    /// the decision). By superposition the filter
     /// output j ticks ahead is z_j (its response to the past, future errors 0) plus
     /// Σ_{i<j} g_{j−i}·e_i, so a candidate sequence needs only its own errors, not a copy of
     /// the filter per branch.
-    fn best_first_state(&self, u: C64, r: C64) -> u8 {
+    fn best_first_state(&self, u: C64, r: C64, dither: C64) -> u8 {
         let d = self.lookahead;
         let mut z = [C64::new(0.0, 0.0); MAX_LOOKAHEAD + 1];
         z[0] = r;
@@ -283,7 +380,8 @@ impl VectorModulator {
         let mut errors = [C64::new(0.0, 0.0); MAX_LOOKAHEAD + 1];
         let mut best = (f64::INFINITY, 0u8);
         for s in candidates(self.state) {
-            let c = cost(u + r, self.state, s, self.lambda);
+            // the dither moves this tick's decision, not the loop's predictions
+            let c = cost(u + r + dither, self.state, s, self.lambda);
             if c >= best.0 {
                 continue;
             }
@@ -609,6 +707,83 @@ mod tests {
         // the cost comparison's order
         assert_eq!(nearest_vector(C64::new(2.0 / 3.0, 0.0), 0), 0);
         assert_eq!(nearest_state(C64::new(2.0 / 3.0, 0.0), 0, 0.0), 0);
+    }
+
+    #[test]
+    fn a_saved_state_continues_bit_identically() {
+        let (b, a) = synthesize_ntf(3, 32.0, 0, 1.5, 0.0).unwrap().to_ba();
+        for (lambda, d, dither) in [(0.0, 0, 0.0), (0.05, 1, 0.02), (0.0, 0, 0.1)] {
+            let mut m = VectorModulator::new(&b, &a, lambda, d)
+                .unwrap()
+                .with_dither(dither, 9)
+                .unwrap();
+            let u = references(4000, 0.6, 21);
+            for &x in &u[..1500] {
+                m.tick(x);
+            }
+            let st = m.dynamic_state();
+            assert_eq!(st.len(), m.state_len());
+            let tail: Vec<VectorTick> = u[1500..].iter().map(|&x| m.tick(x)).collect();
+            let mut fresh = VectorModulator::new(&b, &a, lambda, d)
+                .unwrap()
+                .with_dither(dither, 9)
+                .unwrap();
+            fresh.set_dynamic_state(&st).unwrap();
+            let again: Vec<VectorTick> = u[1500..].iter().map(|&x| fresh.tick(x)).collect();
+            assert_eq!(tail, again);
+            // reset = a new loop
+            m.reset();
+            let mut new = VectorModulator::new(&b, &a, lambda, d)
+                .unwrap()
+                .with_dither(dither, 9)
+                .unwrap();
+            let (x, y): (Vec<_>, Vec<_>) = u.iter().map(|&x| (m.tick(x), new.tick(x))).unzip();
+            assert_eq!(x, y);
+        }
+        // corrupt states are refused, naming what, and change nothing
+        let mut m = VectorModulator::new(&b, &a, 0.0, 0).unwrap();
+        m.tick(C64::new(0.3, 0.1));
+        let good = m.dynamic_state();
+        let before = m.clone();
+        for (k, bad) in [(0, f64::NAN), (4 * 3, 8.0), (4 * 3, 2.5), (4 * 3 + 1, -1.0)] {
+            let mut st = good.clone();
+            st[k] = bad;
+            assert!(m.set_dynamic_state(&st).unwrap_err().starts_with("state:"));
+            assert_eq!(m, before);
+        }
+        assert!(m.set_dynamic_state(&good[1..]).is_err());
+    }
+
+    /// Dither changes the states but not V = U + H·E (it is part of e), and a seed repeats it.
+    #[test]
+    fn dither_is_shaped_and_reproducible() {
+        let run = |dither: f64, seed: i32| {
+            let mut m = VectorModulator::new(&[1.0, -1.0], &[1.0], 0.0, 0)
+                .unwrap()
+                .with_dither(dither, seed)
+                .unwrap();
+            references(5000, 0.8, 4)
+                .into_iter()
+                .map(|u| m.tick(u))
+                .collect::<Vec<_>>()
+        };
+        let (plain, d1, d1_again, d2) = (run(0.0, 1), run(0.05, 1), run(0.05, 1), run(0.05, 2));
+        assert_eq!(d1, d1_again);
+        assert_ne!(d1, d2);
+        assert_ne!(plain, d1);
+        // order 1: V = U + E − E(z⁻¹), so Σ(V − U) telescopes to the last error
+        let u = references(5000, 0.8, 4);
+        let sum: C64 = d1
+            .iter()
+            .zip(&u)
+            .map(|(t, &x)| state_vector(t.state) - x)
+            .sum();
+        assert!((sum - d1.last().unwrap().e).norm() < 1e-9);
+        assert!(VectorModulator::new(&[1.0, -1.0], &[1.0], 0.0, 0)
+            .unwrap()
+            .with_dither(-1.0, 0)
+            .unwrap_err()
+            .starts_with("dither:"));
     }
 
     #[test]
