@@ -209,27 +209,34 @@ fn block_instance<'a>(
 }
 
 /// One block step through the raw C ABI (no allocation): fmi3SetFloat64(`vin`, `values`),
-/// fmi3DoStep(t, h), fmi3GetFloat64(`vout`, `out`); the statuses or'ed.
+/// fmi3DoStep(t, h), fmi3GetFloat64(`vout`, `out`); the statuses or'ed and the seconds of the
+/// three calls, or of the fmi3DoStep alone (`do_step_only`: the ticks inside the step).
+#[allow(clippy::too_many_arguments)]
 fn block_step(
     inst: &fmi3::Instance,
-    vin: &[u32],
-    values: &[f64],
+    (vin, values): (&[u32], &[f64]),
     t: f64,
     h: f64,
-    vout: &[u32],
-    out: &mut [f64],
-) -> i32 {
+    (vout, out): (&[u32], &mut [f64]),
+    do_step_only: bool,
+) -> (i32, f64) {
     let f = inst.f();
     let (mut event, mut terminate, mut early, mut last) = (0u8, 0u8, 0u8, 0.0);
-    // SAFETY: live instance, arrays of the lengths passed, valid output pointers.
-    unsafe {
+    let t0 = Instant::now();
+    // SAFETY: live instance, arrays of the lengths passed.
+    let set = unsafe {
         (f.set_float64)(
             inst.c,
             vin.as_ptr(),
             vin.len(),
             values.as_ptr(),
             values.len(),
-        ) | (f.do_step)(
+        )
+    };
+    let t1 = Instant::now();
+    // SAFETY: live instance, valid output pointers.
+    let step = unsafe {
+        (f.do_step)(
             inst.c,
             t,
             h,
@@ -238,38 +245,48 @@ fn block_step(
             &mut terminate,
             &mut early,
             &mut last,
-        ) | (f.get_float64)(
+        )
+    };
+    let t2 = Instant::now();
+    // SAFETY: live instance, an output array of the length passed.
+    let get = unsafe {
+        (f.get_float64)(
             inst.c,
             vout.as_ptr(),
             vout.len(),
             out.as_mut_ptr(),
             out.len(),
         )
-    }
+    };
+    let t3 = Instant::now();
+    let seconds = if do_step_only { t2 - t1 } else { t3 - t0 };
+    (set | step | get, seconds.as_secs_f64())
 }
 
-/// ns per tick of `step(k)` (block step k of n ticks) over 10⁵ ticks, `reps` samples.
-fn time_blocks(reps: usize, n: usize, mut step: impl FnMut(usize)) -> Vec<f64> {
+/// ns per tick of `step(k)` (block step k of n ticks, returning the seconds to count) over 10⁵
+/// ticks, `reps` samples.
+fn time_blocks(reps: usize, n: usize, mut step: impl FnMut(usize) -> f64) -> Vec<f64> {
     let steps = 100_000 / n;
     let mut k = 0usize;
     sample(reps, || {
-        let t0 = Instant::now();
+        let mut seconds = 0.0;
         for _ in 0..steps {
-            step(k);
+            seconds += step(k);
             k += 1;
         }
-        t0.elapsed().as_secs_f64() * 1e9 / (steps * n) as f64
+        seconds * 1e9 / (steps * n) as f64
     })
 }
 
 /// ns per tick in FMI 3.0 block steps of `n` ticks (samples_per_step = n): per step
-/// fmi3SetFloat64(v_ref_block) + fmi3DoStep + fmi3GetFloat64(v_out_block), over 10⁵ ticks, the
-/// 50 Hz reference precomputed.
+/// fmi3SetFloat64(v_ref_block) + fmi3DoStep + fmi3GetFloat64(v_out_block), or the fmi3DoStep
+/// alone (`do_step_only`), over 10⁵ ticks, the 50 Hz reference precomputed.
 fn modulator_ticks_in_blocks(
     lib: &fmi3::Library,
     design: Design,
     n: usize,
     reps: usize,
+    do_step_only: bool,
 ) -> Vec<f64> {
     let inst = block_instance(lib, dsm::INSTANTIATION_TOKEN, dsm::vr::SAMPLES_PER_STEP, n);
     configure_with(
@@ -287,17 +304,17 @@ fn modulator_ticks_in_blocks(
     let h = n as f64 * H;
     time_blocks(reps, n, |k| {
         let r = &v_ref[(k * n) % period..][..n];
-        let s = block_step(
+        let (s, seconds) = block_step(
             &inst,
-            &[dsm::vr::V_REF_BLOCK],
-            r,
+            (&[dsm::vr::V_REF_BLOCK], r),
             k as f64 * h,
             h,
-            &[dsm::vr::V_OUT_BLOCK],
-            &mut v_out,
+            (&[dsm::vr::V_OUT_BLOCK], &mut v_out),
+            do_step_only,
         );
         debug_assert_eq!(s, OK);
         black_box((s, &v_out));
+        seconds
     })
 }
 
@@ -410,9 +427,17 @@ fn motor_block_steps(lib: &fmi3::Library, model: i32, n: usize, reps: usize) -> 
             let from = ph * (period + n) + at;
             block[ph * n..(ph + 1) * n].copy_from_slice(&v[from..from + n]);
         }
-        let s = block_step(&inst, &vin, &block, k as f64 * h, h, &iout, &mut i);
+        let (s, seconds) = block_step(
+            &inst,
+            (&vin, &block),
+            k as f64 * h,
+            h,
+            (&iout, &mut i),
+            false,
+        );
         debug_assert_eq!(s, OK);
         black_box((s, &i));
+        seconds
     })
 }
 
@@ -635,20 +660,46 @@ fn main() {
         Some(5.0),
     );
     let block_reps = if quick { 11 } else { 41 };
-    push(
-        "modulator_delsig4_ns_per_block_tick",
-        "modulator DELSIG 4, ns/tick in 1000-tick blocks (set+doStep+get)",
-        &|| modulator_ticks_in_blocks(&mod_lib3, Design::Delsig, 1000, block_reps),
-        "ns",
-        Some(5.0),
-    );
-    push(
-        "modulator_fir8_ns_per_block_tick",
-        "modulator FIR 8, ns/tick in 1000-tick blocks (set+doStep+get)",
-        &|| modulator_ticks_in_blocks(&mod_lib3, fir8, 1000, block_reps),
-        "ns",
-        Some(5.0),
-    );
+    // The ticks inside a block step (fmi3DoStep timed, as the long step's figure), and what a
+    // master's loop pays per tick with the block's set and get.
+    for (key, label, design, do_step_only, target) in [
+        (
+            "modulator_delsig4_ns_per_block_tick",
+            "modulator DELSIG 4, ns/tick in 1000-tick blocks (doStep)",
+            Design::Delsig,
+            true,
+            Some(5.0),
+        ),
+        (
+            "modulator_fir8_ns_per_block_tick",
+            "modulator FIR 8, ns/tick in 1000-tick blocks (doStep)",
+            fir8,
+            true,
+            Some(5.0),
+        ),
+        (
+            "modulator_delsig4_ns_per_block_io",
+            "modulator DELSIG 4, ns/tick in 1000-tick blocks (set+doStep+get)",
+            Design::Delsig,
+            false,
+            None,
+        ),
+        (
+            "modulator_fir8_ns_per_block_io",
+            "modulator FIR 8, ns/tick in 1000-tick blocks (set+doStep+get)",
+            fir8,
+            false,
+            None,
+        ),
+    ] {
+        push(
+            key,
+            label,
+            &|| modulator_ticks_in_blocks(&mod_lib3, design, 1000, block_reps, do_step_only),
+            "ns",
+            target,
+        );
+    }
     let calls = 20_000;
     push(
         "modulator_delsig4_ns_per_call",
