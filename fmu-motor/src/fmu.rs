@@ -666,7 +666,7 @@ impl CoSimModel for InductionMotor {
                         let stator = [x[0][0], x[1][0], x[2][0]];
                         let rotor = [x[0][1], x[1][1], x[2][1]];
                         let s = linearized_outputs(stator, rotor, params, slip, f_supply);
-                        record(j, o, s.w_m, s.torque, sl)
+                        record(j, o, w, s.torque, sl)
                     })
                 }
             }

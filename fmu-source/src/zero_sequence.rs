@@ -44,14 +44,7 @@ pub fn offset(kind: ZeroSequence, w: &Waveform, tau: f64, v: [f64; 3], rail: f64
         ZeroSequence::None => 0.0,
         ZeroSequence::MinMax => -(v[argmax(v)] + v[argmin(v)]) / 2.0,
         ZeroSequence::ThirdHarmonic => -w.envelope(tau) * (3.0 * w.phase_a_angle(tau)).cos() / 6.0,
-        ZeroSequence::Dpwm1 => {
-            let k = argmax(v.map(f64::abs));
-            if v[k] == 0.0 {
-                0.0 // nothing to clamp (no voltage yet)
-            } else {
-                rail.copysign(v[k]) - v[k]
-            }
-        }
+        ZeroSequence::Dpwm1 => clamped_phase(v).map_or(0.0, |k| rail.copysign(v[k]) - v[k]),
     }
 }
 
@@ -73,20 +66,20 @@ pub fn offset_derivative(
             let dx = 3.0 * 2.0 * std::f64::consts::PI * w.instantaneous_frequency(tau);
             -(slope * x.cos() - a * dx * x.sin()) / 6.0
         }
-        ZeroSequence::Dpwm1 => {
-            let k = argmax(v.map(f64::abs));
-            if v[k] == 0.0 {
-                0.0
-            } else {
-                -dv[k]
-            }
-        }
+        ZeroSequence::Dpwm1 => clamped_phase(v).map_or(0.0, |k| -dv[k]),
     }
 }
 
 /// The phases with v₀ added.
 pub fn inject(v: [f64; 3], v0: f64) -> [f64; 3] {
     v.map(|x| x + v0)
+}
+
+/// DPWM1's clamped phase: the one of largest magnitude, none while all are 0 (no voltage yet,
+/// nothing to clamp).
+fn clamped_phase(v: [f64; 3]) -> Option<usize> {
+    let k = argmax(v.map(f64::abs));
+    (v[k] != 0.0).then_some(k)
 }
 
 fn argmax(v: [f64; 3]) -> usize {
