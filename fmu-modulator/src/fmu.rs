@@ -1,15 +1,17 @@
 //! The DeltaSigmaModulator as an FMI co-simulation model: the NTF is designed in
-//! `calculate` (at initialization) by the method `ntf_design` selects ([`crate::design`]
+//! `calculate` (at initialization) by the method `ntf_design` selects ([`deltasigma_fmi::design`]
 //! binds every design parameter, `deltasigma::design` designs), the modulator runs the ticks
 //! of each communication step ([`TickClock`] finds them), its [`Leg`] keeps the statistics.
 
-use crate::design::{read_inputs, write_inputs, Design};
-use deltasigma::clock::{TickClock, TICK_TOLERANCE};
+use deltasigma::clock::TickClock;
 use deltasigma::design::{check_slip, DesignInputs};
 use deltasigma::leg::{Leg, OverloadWatch, RecentChanges};
 use deltasigma::modulator::{quantize, Modulator};
 use deltasigma::run::{ChangedAt, Held, TickIo, Totals, RUN_TICKS};
 use deltasigma::{impulse_l1_norm, noise, Ntf};
+use deltasigma_fmi::design::{
+    check_tick_step, read_inputs, read_ntf, write_inputs, write_ntf, Design,
+};
 use drive_math::{admittance, bilinear};
 use fmi_export::{num, BlockPorts, CoSimModel, Context, StateReader, StateWriter};
 
@@ -66,9 +68,6 @@ pub struct DeltaSigmaModulator {
     /// `recent_window()` for (fs, eval_frequency): computed when they change, not per step.
     window: ((f64, f64), u64),
 }
-
-/// Bound on the work of one fmi2DoStep, so that an absurd step size fails instead of hanging.
-const MAX_TICKS_PER_STEP: u64 = 1 << 30;
 
 impl DeltaSigmaModulator {
     /// The level in force at the end of the last step, in volts.
@@ -427,34 +426,12 @@ impl CoSimModel for DeltaSigmaModulator {
     /// `MAX_TICKS_PER_STEP` ticks (the work bound), and with N = samples_per_step > 1 a step
     /// that is not exactly N ticks from a tick (h = N/fs).
     fn check_step(&self, ctx: &Context, t: f64, h: f64) -> Result<(), String> {
-        let fs = self.design.ctx.fs;
-        let step = self
-            .clock()
-            .step(t - ctx.start_time, t + h - ctx.start_time);
-        let ticks = step.count();
-        if ticks > MAX_TICKS_PER_STEP {
-            return Err(format!(
-                "communicationStepSize {} s spans about {} clock ticks at fs = {} Hz, more than the {MAX_TICKS_PER_STEP} one step may run (about 10 s of work); use shorter steps",
-                num(h),
-                num(h * fs),
-                num(fs)
-            ));
-        }
-        let n = self.blocks.samples() as u64;
-        if n == 1 {
-            return Ok(());
-        }
-        if !step.starts_on_tick() || ticks != n {
-            return Err(format!(
-                "samples_per_step = {n} needs a step of exactly {n} clock ticks from a tick (communicationStepSize = samples_per_step/fs = {} s, each end within {TICK_TOLERANCE} of a clock period = {} s of a tick), got communicationStepSize {} s from t = {} s ({ticks} ticks from tick {})",
-                num(n as f64 / fs),
-                num(TICK_TOLERANCE / fs),
-                num(h),
-                num(t),
-                self.next_tick
-            ));
-        }
-        Ok(())
+        check_tick_step(
+            self.clock(),
+            (t - ctx.start_time, h),
+            t,
+            self.blocks.samples() as u64,
+        )
     }
 
     fn do_step(&mut self, ctx: &Context, t: f64, h: f64) -> Result<(), String> {
@@ -567,10 +544,7 @@ impl CoSimModel for DeltaSigmaModulator {
                 w.i32(levels as i32);
                 w.f64(dither);
                 w.i32(seed);
-                w.f64s(&ntf.b);
-                w.f64s(&ntf.a);
-                w.f64s(&complex_parts(&ntf.zeros));
-                w.f64s(&complex_parts(&ntf.poles));
+                write_ntf(ntf, w);
                 w.f64s(&m.state());
             }
             _ => w.bool(false),
@@ -594,10 +568,7 @@ impl CoSimModel for DeltaSigmaModulator {
             let corrupt = |e: String| format!("FMU state corrupt: {e}");
             let inputs = read_inputs(r)?;
             let (levels, dither, seed) = (r.i32()?, r.f64()?, r.i32()?);
-            let (b, a) = (r.f64s()?, r.f64s()?);
-            Ntf::from_ba(&b, &a).map_err(corrupt)?; // validation: finite, b[0] = a[0], stable
-            let (zeros, poles) = (complex_values(&r.f64s()?)?, complex_values(&r.f64s()?)?);
-            let ntf = Ntf { b, a, zeros, poles };
+            let ntf = read_ntf(r)?;
             let levels =
                 u32::try_from(levels).map_err(|_| corrupt(format!("quantizer_levels {levels}")))?;
             let mut m = Modulator::new(&ntf.b, &ntf.a, levels, dither, seed).map_err(corrupt)?;
@@ -706,18 +677,4 @@ impl<const UNIT: bool> TickIo for BlockIo<'_, UNIT> {
             q * self.v_full_scale / self.scale
         };
     }
-}
-
-/// [re, im, re, im, …]
-fn complex_parts(z: &[deltasigma::tf::C64]) -> Vec<f64> {
-    z.iter().flat_map(|z| [z.re, z.im]).collect()
-}
-
-fn complex_values(v: &[f64]) -> Result<Vec<deltasigma::tf::C64>, String> {
-    if !v.len().is_multiple_of(2) || v.iter().any(|x| !x.is_finite()) {
-        return Err("FMU state corrupt: NTF zeros or poles".into());
-    }
-    Ok(v.chunks(2)
-        .map(|p| deltasigma::tf::C64::new(p[0], p[1]))
-        .collect())
 }

@@ -1,8 +1,8 @@
 //! DeltaSigmaModulator FMU: the FMI binding of the `deltasigma` library. The model is [`fmu`]
 //! (the error-feedback loop, its clock and its statistics over communication steps), the
-//! design parameters by value reference [`design`], the variable table [`md`]; the C ABI comes
-//! from `fmi-export`, with the feature `fmi-exports`.
-pub mod design;
+//! variable table [`md`]; the design parameters are bound by value reference in
+//! `deltasigma_fmi::design` (shared with the vector modulator); the C ABI comes from
+//! `fmi-export`, with the feature `fmi-exports`.
 pub mod fmu;
 pub mod md;
 

@@ -2,11 +2,17 @@
 //! share and those of every method (a master may set those of methods it has not selected),
 //! each reached by its value reference through one table ([`FIELDS`]); [`Design::inputs`]
 //! turns them into the [`DesignInputs`] of the method in force, which `deltasigma` designs.
-//! The FMU-state form of [`DesignInputs`] is here too ([`write_inputs`], [`read_inputs`]).
+//! The FMU-state form of [`DesignInputs`] and of a designed [`Ntf`] is here too
+//! ([`write_inputs`], [`read_inputs`], [`write_ntf`], [`read_ntf`]), and the check of a step
+//! against the clock the design runs at ([`check_tick_step`]). The vector modulator binds
+//! its design through this module too, at the same value references.
 
 use crate::md::{ntfdesign, vr};
+use deltasigma::clock::{TickClock, TICK_TOLERANCE};
 use deltasigma::design::{Custom, Delsig, DesignContext, DesignInputs, Method, MotorFir};
-use fmi_export::{StateReader, StateWriter};
+use deltasigma::tf::C64;
+use deltasigma::Ntf;
+use fmi_export::{num, StateReader, StateWriter};
 
 /// All parameters of the NTF design.
 #[derive(Clone, Debug, PartialEq)]
@@ -275,6 +281,74 @@ pub fn read_inputs(r: &mut StateReader) -> Result<DesignInputs, String> {
         _ => return Err(format!("FMU state corrupt: ntf_design {id}")),
     };
     Ok(DesignInputs { ctx, method })
+}
+
+/// A designed NTF for an FMU state: b, a, zeros and poles.
+pub fn write_ntf(ntf: &Ntf, w: &mut StateWriter) {
+    w.f64s(&ntf.b);
+    w.f64s(&ntf.a);
+    w.f64s(&complex_parts(&ntf.zeros));
+    w.f64s(&complex_parts(&ntf.poles));
+}
+
+/// What [`write_ntf`] wrote, validated (finite, b[0] = a[0], stable).
+pub fn read_ntf(r: &mut StateReader) -> Result<Ntf, String> {
+    let (b, a) = (r.f64s()?, r.f64s()?);
+    Ntf::from_ba(&b, &a).map_err(|e| format!("FMU state corrupt: {e}"))?;
+    let (zeros, poles) = (complex_values(&r.f64s()?)?, complex_values(&r.f64s()?)?);
+    Ok(Ntf { b, a, zeros, poles })
+}
+
+/// [re, im, re, im, …]
+fn complex_parts(z: &[C64]) -> Vec<f64> {
+    z.iter().flat_map(|z| [z.re, z.im]).collect()
+}
+
+fn complex_values(v: &[f64]) -> Result<Vec<C64>, String> {
+    if !v.len().is_multiple_of(2) || v.iter().any(|x| !x.is_finite()) {
+        return Err("FMU state corrupt: NTF zeros or poles".into());
+    }
+    Ok(v.chunks(2).map(|p| C64::new(p[0], p[1])).collect())
+}
+
+/// Bound on the work of one doStep, so that an absurd step size fails instead of hanging.
+pub const MAX_TICKS_PER_STEP: u64 = 1 << 30;
+
+/// Refuses, before it starts, a step from `t` (`elapsed` = t − t_start, `h` its size) on the
+/// modulator's `clock`: more than [`MAX_TICKS_PER_STEP`] ticks (the work bound), and with
+/// `samples_per_step` N > 1 a step that is not exactly N ticks from a tick (h = N/fs).
+pub fn check_tick_step(
+    clock: TickClock,
+    (elapsed, h): (f64, f64),
+    t: f64,
+    samples_per_step: u64,
+) -> Result<(), String> {
+    let fs = clock.fs;
+    let step = clock.step(elapsed, elapsed + h);
+    let ticks = step.count();
+    if ticks > MAX_TICKS_PER_STEP {
+        return Err(format!(
+            "communicationStepSize {} s spans about {} clock ticks at fs = {} Hz, more than the {MAX_TICKS_PER_STEP} one step may run (about 10 s of work); use shorter steps",
+            num(h),
+            num(h * fs),
+            num(fs)
+        ));
+    }
+    let n = samples_per_step;
+    if n == 1 {
+        return Ok(());
+    }
+    if !step.starts_on_tick() || ticks != n {
+        return Err(format!(
+            "samples_per_step = {n} needs a step of exactly {n} clock ticks from a tick (communicationStepSize = samples_per_step/fs = {} s, each end within {TICK_TOLERANCE} of a clock period = {} s of a tick), got communicationStepSize {} s from t = {} s ({ticks} ticks from tick {})",
+            num(n as f64 / fs),
+            num(TICK_TOLERANCE / fs),
+            num(h),
+            num(t),
+            clock.next_tick
+        ));
+    }
+    Ok(())
 }
 
 #[cfg(test)]
