@@ -265,16 +265,47 @@ impl VectorModulator {
         Ok(self)
     }
 
-    /// Back to the state right after construction (the loop at rest, state 000, the dither's
-    /// generator reseeded): the recovery from an overload.
+    /// The loop filter back at rest and the dither's generator reseeded, the switching state
+    /// kept (the legs stay where they are, so the next tick's transitions count from it): the
+    /// recovery from an overload.
     pub fn reset(&mut self) {
-        let n = self.filter.n;
         self.filter.e = [C64::new(0.0, 0.0); 2 * MAX_VECTOR_ORDER];
         self.filter.r = [C64::new(0.0, 0.0); 2 * MAX_VECTOR_ORDER];
         self.filter.h = 0;
-        debug_assert_eq!(self.filter.n, n);
-        self.state = 0;
         self.gauss = Gauss::new(self.seed);
+    }
+
+    /// The switching penalty λ from the next tick on (validated as in [`VectorModulator::new`]).
+    pub fn set_switching_penalty(&mut self, lambda: f64) -> Result<(), String> {
+        VectorModulator::new(&[1.0], &[1.0], lambda, 0)?;
+        self.lambda = lambda;
+        Ok(())
+    }
+
+    /// Switches to the FIR NTF b (b[0] = 1) without losing the error memory: the filter
+    /// output becomes what the new H − 1 makes of the last errors, as if it had always been in
+    /// force. Only between FIR NTFs (an IIR state also holds its poles' past outputs, which no
+    /// past error determines alone); the new order may differ, errors older than the old
+    /// order are taken as 0.
+    pub fn retarget(&mut self, b: &[f64]) -> Result<(), String> {
+        let old = &self.filter;
+        if old.a[..old.n].iter().any(|&a| a != 0.0) {
+            return Err("ntf: only an FIR NTF can be replaced during a run".into());
+        }
+        let next = VectorModulator::new(b, &[1.0], self.lambda, self.lookahead)?;
+        let mut f = next.filter;
+        for k in 0..f.n {
+            let e = if k < old.n {
+                old.e[old.h + k]
+            } else {
+                C64::new(0.0, 0.0)
+            };
+            f.e[k] = e;
+            f.e[k + f.n] = e;
+        }
+        self.filter = f;
+        self.impulse = next.impulse;
+        Ok(())
     }
 
     /// Length of [`VectorModulator::state`]: the n newest errors and filter outputs (α, β
@@ -331,6 +362,12 @@ impl VectorModulator {
         self.state = s as u8;
         self.gauss = gauss;
         Ok(())
+    }
+
+    /// The legs' state before the next tick (before the first: where the inverter starts),
+    /// from which its transitions and the zero vector's choice count.
+    pub fn start_at(&mut self, s: u8) {
+        self.state = s & 0b111;
     }
 
     /// The state of the last tick.
@@ -731,12 +768,13 @@ mod tests {
             fresh.set_dynamic_state(&st).unwrap();
             let again: Vec<VectorTick> = u[1500..].iter().map(|&x| fresh.tick(x)).collect();
             assert_eq!(tail, again);
-            // reset = a new loop
+            // reset = a new loop whose legs start where the old ones are
             m.reset();
             let mut new = VectorModulator::new(&b, &a, lambda, d)
                 .unwrap()
                 .with_dither(dither, 9)
                 .unwrap();
+            new.state = m.state();
             let (x, y): (Vec<_>, Vec<_>) = u.iter().map(|&x| (m.tick(x), new.tick(x))).unzip();
             assert_eq!(x, y);
         }
@@ -795,5 +833,41 @@ mod tests {
         let e = VectorModulator::new(&[1.0, -1.0], &[1.0], 0.0, MAX_LOOKAHEAD + 1).unwrap_err();
         assert!(e.starts_with("lookahead:"), "{e}");
         assert!(VectorModulator::new(&[1.0; 20], &[1.0], 0.0, 0).is_err());
+    }
+
+    /// A new FIR NTF takes over with the error memory: the next outputs are those of a loop
+    /// that had always run the new NTF on the same errors; an IIR loop refuses.
+    #[test]
+    fn retarget_keeps_the_error_memory() {
+        let old = [1.0, -1.5, 0.6];
+        // the same order, and one more (whose oldest error the old loop did not keep: 0)
+        for (new, kept) in [(vec![1.0, -1.2, 0.3], 2), (vec![1.0, -1.2, 0.3, 0.05], 2)] {
+            let mut m = VectorModulator::new(&old, &[1.0], 0.0, 0).unwrap();
+            let ticks: Vec<VectorTick> = references(50, 0.7, 3)
+                .into_iter()
+                .map(|u| m.tick(u))
+                .collect();
+            m.retarget(&new).unwrap();
+            // r = Σ b_k e[n − k] over the newest errors (newest first)
+            let e: Vec<C64> = ticks.iter().rev().map(|t| t.e).collect();
+            let r: C64 = (1..=kept).map(|k| e[k - 1] * new[k]).sum();
+            let u = C64::new(0.2, -0.1);
+            assert!((m.tick(u).y - (u + r)).norm() < 1e-15);
+        }
+        let (b, a) = synthesize_ntf(2, 32.0, 0, 1.5, 0.0).unwrap().to_ba();
+        let mut iir = VectorModulator::new(&b, &a, 0.0, 0).unwrap();
+        assert!(iir.retarget(&old).unwrap_err().contains("only an FIR"));
+    }
+
+    #[test]
+    fn switching_penalty_is_validated_when_tuned() {
+        let mut m = VectorModulator::new(&[1.0, -1.0], &[1.0], 0.0, 0).unwrap();
+        assert!(m
+            .set_switching_penalty(-1.0)
+            .unwrap_err()
+            .starts_with("switching_penalty"));
+        assert!(m.set_switching_penalty(f64::NAN).is_err());
+        m.set_switching_penalty(0.25).unwrap();
+        assert_eq!(m.lambda, 0.25);
     }
 }
