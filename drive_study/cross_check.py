@@ -122,6 +122,12 @@ def sine_reference(amplitude):
     return inputs
 
 
+def balanced_reference(amplitude):
+    def inputs(grid):
+        return ("v_a_ref", "v_b_ref", "v_c_ref"), [[t, *balanced(amplitude, 50.0, t)] for t in grid]
+    return inputs
+
+
 SCENARIOS = {s.model: s for s in (
     Scenario("InductionMotor",
              "Start-up of the nonlinear motor (model = 1, the default) from rest on a balanced 320 V, "
@@ -146,6 +152,12 @@ SCENARIOS = {s.model: s for s in (
              "show in v_out_avg.",
              0.02, 1e-5, ("v_out", "v_out_avg", "switch_count", "switching_rate", "overmodulation"),
              sine_reference(250.0)),
+    Scenario("VectorDeltaSigmaModulator",
+             "The default vector modulator (the hexagon integrator, NTF 1 - 1/z, legs +-320 V, fs = "
+             "100 kHz) over one period of balanced references 192 cos(2 pi 50 t + phase) V in steps of "
+             "10 ticks (100 us): v_a_avg ... v_cm_avg the exact means of the legs over each step.",
+             0.02, 1e-4, ("v_a_avg", "v_b_avg", "v_c_avg", "v_cm_avg", "state", "switch_count", "overload"),
+             balanced_reference(192.0)),
 )}
 
 

@@ -54,7 +54,7 @@ def _block(ax, name):
     from matplotlib.patches import FancyBboxPatch
     ax.add_patch(FancyBboxPatch((-88, -88), 176, 176, boxstyle="round,pad=0,rounding_size=14",
                                 facecolor="white", edgecolor=INK, linewidth=2.2))
-    size = 11 if len(name) <= 14 else 8.5
+    size = 11 if len(name) <= 14 else 8.5 if len(name) <= 20 else 7
     ax.text(0, -74, name, ha="center", va="center", fontsize=size, color=INK, family="DejaVu Sans")
 
 
@@ -125,8 +125,22 @@ def _pwm(ax):
     ax.text(0, -42, "PWM", ha="center", va="center", fontsize=13, weight="bold", color=INK)
 
 
+def _vector(ax):
+    # the inverter's hexagon of six active vectors (phase colours at a, b, c) around the zero
+    # vector, and ΔΣ under it
+    r, y0 = 40, 22
+    corners = [(r * math.cos(math.pi * k / 3), y0 + r * math.sin(math.pi * k / 3)) for k in range(7)]
+    ax.plot([x for x, _ in corners], [y for _, y in corners], color="#888888", linewidth=1.4)
+    for k, (x, y) in enumerate(corners[:6]):
+        color = PHASES[k // 2] if k % 2 == 0 else INK
+        ax.annotate("", xy=(x, y), xytext=(0, y0),
+                    arrowprops={"arrowstyle": "-|>", "color": color, "linewidth": 1.6, "mutation_scale": 9})
+    ax.plot([0], [y0], marker="o", markersize=4, color=BLUE)
+    ax.text(0, -42, "ΔΣ 3~", ha="center", va="center", fontsize=13, weight="bold", color=INK)
+
+
 SYMBOLS = {"InductionMotor": _motor, "ThreePhaseSource": _source, "DeltaSigmaModulator": _delta_sigma,
-           "PwmModulator": _pwm}
+           "PwmModulator": _pwm, "VectorDeltaSigmaModulator": _vector}
 
 
 def icon(path, model):

@@ -117,10 +117,10 @@ fn real_value(rng: &mut Rng, kind: Kind, v: &Variable) -> f64 {
         return start;
     }
     match (kind.name(), v.name) {
-        (MODULATOR, "fs") => *rng.pick(&[1e5, 1e5, 5e4, 2e5, 0.0, -1.0]),
-        (MODULATOR, "eval_frequency") => *rng.pick(&[50.0, 1e3, 0.0, 1e6, -1.0]),
-        (MODULATOR, "h_inf") => *rng.pick(&[1.5, 1.5, 2.0, 1.2, 1.0, 0.0]),
-        (MODULATOR, "osr") => *rng.pick(&[1000.0, 64.0, 16.0, 0.0]),
+        (MODULATOR | VECTOR, "fs") => *rng.pick(&[1e5, 1e5, 5e4, 2e5, 0.0, -1.0]),
+        (MODULATOR | VECTOR, "eval_frequency") => *rng.pick(&[50.0, 1e3, 0.0, 1e6, -1.0]),
+        (MODULATOR | VECTOR, "h_inf") => *rng.pick(&[1.5, 1.5, 2.0, 1.2, 1.0, 0.0]),
+        (MODULATOR | VECTOR, "osr") => *rng.pick(&[1000.0, 64.0, 16.0, 0.0]),
         _ => *rng.pick(&[
             start,
             start,
@@ -145,12 +145,14 @@ fn integer_value(rng: &mut Rng, kind: Kind, v: &Variable) -> i32 {
         (MOTOR, "model") => *rng.pick(&[1, 1, 2, 2, 0, 3]),
         (MOTOR, "P") => *rng.pick(&[4, 2, 6, 3, 0]),
         // The SDP of motor_fir costs milliseconds at order ≤ 8: keep it rarer and small.
-        (MODULATOR, "ntf_design") => *rng.pick(&[1, 1, 1, 3, 3, 2, 0, 4]),
-        (MODULATOR, "fir_order") => *rng.pick(&[8, 4, 2, 1, 0, 65]),
+        (MODULATOR | VECTOR, "ntf_design") => *rng.pick(&[1, 1, 1, 3, 3, 2, 0, 4]),
+        (MODULATOR | VECTOR, "fir_order") => *rng.pick(&[8, 4, 2, 1, 0, 65]),
         (MODULATOR, "order") => *rng.pick(&[4, 1, 2, 5, 8, 0, 9]),
-        (MODULATOR, "opt") => *rng.pick(&[3, 0, 1, 2, 4]),
+        (VECTOR, "order") => *rng.pick(&[1, 1, 2, 3, 4, 0, 9]),
+        (VECTOR, "lookahead") => *rng.pick(&[0, 0, 1, 2, 4, 5, -1]),
+        (MODULATOR | VECTOR, "opt") => *rng.pick(&[3, 0, 1, 2, 4]),
         (MODULATOR, "quantizer_levels") => *rng.pick(&[2, 2, 3, 5, 17, 1, 0]),
-        (MODULATOR, "seed") => rng.below(1000) as i32,
+        (MODULATOR | VECTOR, "seed") => rng.below(1000) as i32,
         _ => rng.below(10) as i32 - 2,
     }
 }
@@ -190,11 +192,11 @@ fn pick_vr(rng: &mut Rng, kind: Kind, ty: VarType, only_inputs: bool) -> u32 {
 
 /// The tunable parameter (other than the modulator's design_slip) whose last value in a set
 /// between steps is outside the domain the model checks: the motor's Rs, Rr, f_supply and the
-/// modulator's v_full_scale > 0, the PWM's carrier_frequency in (0, 1e10].
+/// modulators' v_full_scale > 0, the PWM's carrier_frequency in (0, 1e10].
 fn out_of_domain(kind: Kind, vrs: &[u32], values: &[f64]) -> Option<&'static str> {
     let bounds: &[(&str, f64)] = match kind.name() {
         MOTOR => &[("Rs", f64::MAX), ("Rr", f64::MAX), ("f_supply", f64::MAX)],
-        MODULATOR => &[("v_full_scale", f64::MAX)],
+        MODULATOR | VECTOR => &[("v_full_scale", f64::MAX)],
         PWM => &[("carrier_frequency", 1e10)],
         _ => &[],
     };
@@ -484,8 +486,8 @@ impl<'a> Fuzzer<'a> {
             .collect();
         let null_case = self.rng.below(100);
         // design_slip in force before the call (the modulator's tunable parameter).
-        let previous_slip = (kind == Kind::modulator() && m.state == State::StepComplete)
-            .then(|| self.inst(i).get_real(&[fmu_modulator::md::vr::DESIGN_SLIP]))
+        let previous_slip = (kind.designs_an_ntf() && m.state == State::StepComplete)
+            .then(|| self.inst(i).get_real(&[kind.vr("design_slip")]))
             .and_then(|x| x.ok())
             .map(|x| x[0]);
         let c = self.inst(i).c;
@@ -520,7 +522,7 @@ impl<'a> Fuzzer<'a> {
                     let p = out_of_domain(kind, &vrs, &values).unwrap_or_default();
                     return (format!("{name} ({p} out of domain)"), s, vec![ERROR], None);
                 }
-                Some(_) if kind == Kind::modulator() && m.state == State::StepComplete => {
+                Some(_) if kind.designs_an_ntf() && m.state == State::StepComplete => {
                     return self.tune_modulator(i, name, s, &vrs, &values, previous_slip);
                 }
                 Some(vars) => {
@@ -539,8 +541,8 @@ impl<'a> Fuzzer<'a> {
         (name, s, vec![expected], None)
     }
 
-    /// fmi2SetReal of the modulator between steps (inputs and the tunables `design_slip` and
-    /// `v_full_scale`, all finite, `v_full_scale` > 0): `design_slip` outside its domain
+    /// fmi2SetReal of a ΔΣ modulator between steps (inputs and the tunables `design_slip`,
+    /// `v_full_scale` and the vector's `switching_penalty`, all finite, `v_full_scale` > 0): `design_slip` outside its domain
     /// (0, 1] is refused; a new value in a design that does not use it (delsig, custom) warns
     /// that it has no effect; the FIR design re-designs (OK, or an error that keeps the
     /// previous values).
@@ -553,20 +555,22 @@ impl<'a> Fuzzer<'a> {
         values: &[f64],
         previous_slip: Option<f64>,
     ) -> (String, i32, Vec<i32>, Option<Model>) {
-        use fmu_modulator::md::{ntfdesign, vr};
-        let m = self.slots[i].model;
+        // the same selector values in both ΔΣ FMUs (the vector FMU's unit test checks them)
+        use fmu_modulator::md::ntfdesign;
+        let (kind, m) = (self.slots[i].kind, self.slots[i].model);
+        let (slip_vr, design_vr) = (kind.vr("design_slip"), kind.vr("ntf_design"));
         // The last value written to design_slip is the one in force.
         let Some(slip) = vrs
             .iter()
             .zip(values)
             .rev()
-            .find(|(&r, _)| r == vr::DESIGN_SLIP)
+            .find(|(&r, _)| r == slip_vr)
             .map(|(_, &x)| x)
         else {
             return (name, s, vec![OK], Some(m));
         };
         if !(slip > 0.0 && slip <= 1.0) {
-            let in_force = self.inst(i).get_real(&[vr::DESIGN_SLIP]);
+            let in_force = self.inst(i).get_real(&[slip_vr]);
             assert_ne!(
                 in_force,
                 Ok(vec![slip]),
@@ -579,7 +583,7 @@ impl<'a> Fuzzer<'a> {
                 None,
             );
         }
-        let design = self.inst(i).get_integer(&[vr::NTF_DESIGN]).unwrap()[0];
+        let design = self.inst(i).get_integer(&[design_vr]).unwrap()[0];
         if design == ntfdesign::MOTOR_FIR {
             return (format!("{name} (re-design)"), s, vec![OK, ERROR], None);
         }
@@ -803,9 +807,9 @@ impl<'a> Fuzzer<'a> {
                 );
             }
         }
-        if s == WARNING && kind == Kind::modulator() {
-            // The step in which the modulator overloads warns (logged only if warnings are on).
-            let vr_overload = fmu_modulator::md::vr::OVERLOAD;
+        if s == WARNING && kind.designs_an_ntf() {
+            // The step in which a ΔΣ modulator overloads warns (logged only if warnings are on).
+            let vr_overload = kind.vr("overload");
             if self.inst(i).get_boolean(&[vr_overload]) == Ok(vec![true]) {
                 return (name, s, vec![WARNING], Some(Model { time: t + h, ..m }));
             }

@@ -49,6 +49,19 @@ fn life(kind: Kind, lib: &Library, i: usize, barrier: Option<&Barrier>) -> Vec<u
                 OK
             );
         }
+        VECTOR => {
+            // References, penalty and look-ahead per instance (zero references would leave
+            // every instance at the zero vector).
+            let vr = |name| kind.vr(name);
+            assert_eq!(
+                inst.set_real(
+                    &[vr("v_a_ref"), vr("v_b_ref"), vr("switching_penalty")],
+                    &[100.0 + 10.0 * i as f64, -30.0 * i as f64, 0.01 * i as f64]
+                ),
+                OK
+            );
+            assert_eq!(inst.set_integer(&[vr("lookahead")], &[i as i32 % 3]), OK);
+        }
         // Any other FMU: its first positive Real parameter, scaled per instance.
         _ => {
             let (vr, x) = kind

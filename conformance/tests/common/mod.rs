@@ -24,6 +24,7 @@ pub use fmi_import::CallbackFunctions;
 pub const MOTOR: &str = "InductionMotor";
 pub const MODULATOR: &str = "DeltaSigmaModulator";
 pub const PWM: &str = "PwmModulator";
+pub const VECTOR: &str = "VectorDeltaSigmaModulator";
 
 /// One FMU of `fmus.txt`, read from its model description.
 #[derive(Debug)]
@@ -122,6 +123,14 @@ impl Kind {
     }
     pub fn pwm() -> Kind {
         Kind::named(PWM)
+    }
+    pub fn vector() -> Kind {
+        Kind::named(VECTOR)
+    }
+    /// The per-leg or the vector ΔΣ modulator: the NTF design's parameters (the same value
+    /// references in both), design_slip tunable, an overload that warns.
+    pub fn designs_an_ntf(self) -> bool {
+        self == Kind::modulator() || self == Kind::vector()
     }
     /// The model name (modelIdentifier).
     pub fn name(self) -> &'static str {
@@ -256,8 +265,9 @@ impl Kind {
     pub fn step_size(self) -> f64 {
         1e-5
     }
-    /// Deterministic inputs for step k (the motor: a 50 Hz balanced supply and a load; any
-    /// other FMU: a 50 Hz sine reference on each input); `scale` distinguishes instances.
+    /// Deterministic inputs for step k (the motor: a 50 Hz balanced supply and a load; the
+    /// vector modulator: balanced references; any other FMU: a 50 Hz sine reference on each
+    /// input); `scale` distinguishes instances.
     pub fn inputs_at(self, k: u64, scale: f64) -> Vec<f64> {
         let t = k as f64 * self.step_size();
         let w = 2.0 * std::f64::consts::PI * 50.0;
@@ -271,6 +281,14 @@ impl Kind {
                     a * (w * t + tau).cos(),
                     0.5 * scale,
                 ]
+            }
+            // three leg references: balanced (equal ones are pure common mode, which the
+            // vector modulator ignores: it would sit at the zero vector)
+            VECTOR => {
+                let tau = 2.0 * std::f64::consts::PI / 3.0;
+                [0.0, -tau, tau]
+                    .map(|p| 190.0 * scale * (w * t + p).sin())
+                    .to_vec()
             }
             _ => vec![190.0 * scale * (w * t).sin(); self.inputs().len()],
         }
