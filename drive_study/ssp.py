@@ -7,6 +7,8 @@
                                 0.2) -> nonlinear motor with a 1.366 N.m load (slip ~0.20), both
                                 motors starting in steady state; a reference motor fed by the
                                 source
+  dist/ssp/VectorDrive.ssp      the same drive with one VectorDeltaSigmaModulator for the three legs
+                                (the hexagon integrator, fs = 100 kHz)
 
 Each .ssp is a zip of SystemStructure.ssd and the FMUs under resources/. Parameters are inline
 ssv:ParameterSet values (ssv:Real / ssv:Integer / ssv:String only, never ssv:Enumeration: it
@@ -39,7 +41,8 @@ from xml.sax.saxutils import quoteattr
 from .description import read_selectors, read_variables
 
 ROOT = pathlib.Path(__file__).resolve().parent.parent
-FMUS = {"source": "ThreePhaseSource", "modulator": "DeltaSigmaModulator", "motor": "InductionMotor"}
+FMUS = {"source": "ThreePhaseSource", "modulator": "DeltaSigmaModulator", "motor": "InductionMotor",
+        "vector": "VectorDeltaSigmaModulator"}
 MOTOR_NAMES = ("Rs", "Rr", "Ls", "Lr", "Lm")
 SET_NAME = "default"
 H = 1e-5
@@ -193,6 +196,30 @@ def three_phase_drive(motor):
     return "ThreePhaseDrive", desc, comps, conns, 1.0
 
 
+def vector_drive(motor):
+    """The three-phase drive with the inverter's legs as one vector ΔΣ quantizer."""
+    design = {"ntf_design": "delsig", "order": 1, "h_inf": 2.0, **{f"motor_{k}": v for k, v in motor.items()}}
+    motor_params = {"model": "nonlinear", "f_supply": 50.0, "load_torque": 1.366, **motor}
+    start = {"start_voltage": 192.0, "start_frequency": 50.0}   # steady-state start
+    outs = ["i_a_avg", "w_m", "torque", "slip_actual"]
+    legs = [f"v_{leg}" for leg in "abc"]
+    comps = [Component("source", "source", {"amplitude": 192.0, "frequency": 50.0, "phase": 0.0,
+                                            "ramp_time": 0.0}, outputs=legs),
+             Component("modulator", "vector", design, inputs=[f"{v}_ref" for v in legs], outputs=legs),
+             Component("motor", "motor", motor_params, inputs=legs, outputs=outs, optional=start),
+             Component("reference", "motor", dict(motor_params), inputs=legs, outputs=outs,
+                       optional=dict(start))]
+    conns = []
+    for v in legs:
+        conns += [(("source", v), ("modulator", f"{v}_ref")), (("modulator", v), ("motor", v)),
+                  (("source", v), ("reference", v))]
+    desc = ("Three-phase drive with a vector delta-sigma modulator: balanced 192 V, 50 Hz source -> one "
+            "VectorDeltaSigmaModulator (the three legs as one quantizer of 8 switching states, NTF 1 - 1/z, "
+            "fs = 100 kHz) -> nonlinear motor with a 1.366 N.m load, starting in steady state; reference "
+            "motor fed the source. h = 1e-5 s. Parameter set 'default' (Ecos: init(parameter_set='default')).")
+    return "VectorDrive", desc, comps, conns, 1.0
+
+
 def main(argv=None):
     ap = argparse.ArgumentParser(description=__doc__.split("\n\n")[0])
     ap.add_argument("--dist", default=str(ROOT / "dist"))
@@ -217,7 +244,7 @@ def main(argv=None):
         motor[key] = float(value)
 
     out.mkdir(parents=True, exist_ok=True)
-    for build in (table2_cell, three_phase_drive):
+    for build in (table2_cell, three_phase_drive, vector_drive):
         name, desc, comps, conns, stop = build(motor)
         for c in comps:
             dropped = c.resolve(variables, selectors)

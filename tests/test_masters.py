@@ -341,9 +341,9 @@ def test_fmutool_check(path):
 
 
 # ---------------------------------------------------------------------------------------------
-# SSP: dist/ssp/Table2Cell.ssp and dist/ssp/ThreePhaseDrive.ssp (drive_study.ssp)
+# SSP: dist/ssp/Table2Cell.ssp, ThreePhaseDrive.ssp and VectorDrive.ssp (drive_study.ssp)
 # ---------------------------------------------------------------------------------------------
-SSP_NAMES = ("Table2Cell", "ThreePhaseDrive")
+SSP_NAMES = ("Table2Cell", "ThreePhaseDrive", "VectorDrive")
 SSP_STEPS = 10_000            # 0.1 s at h = 1e-5
 SSP_SIGNALS = (("motor", "i_a_avg"), ("reference", "i_a_avg"))
 NS = {"ssd": "http://ssp-standard.org/SSP1/SystemStructureDescription",
@@ -526,6 +526,17 @@ def test_ssp_same_currents_in_libcosim_ecos_fmpy(name):
     at t = 0 on leg a as well, so there it is only required to run (test above)."""
     a, _, _ = ssp_run("libcosim", name)
     b, _, _ = ssp_run("ecos", name)
+    if name == "VectorDrive":
+        # The vector quantizer meets exact ties at the references' symmetric points (t = 0.01 s:
+        # (-192, 96, 96) V, beta = 0), where the grids' 1e-13 differences pick the zero vector
+        # and an active one in the other order for a tick: equal to 1e-9 A until then, the
+        # transient of that swap decays, and the SNR is the same.
+        d = np.abs(a - b)
+        assert d[:1000].max() < 1e-9, f"{name}: libcosim and Ecos differ by {d[:1000].max():.3e} A before 0.01 s"
+        assert d[-1000:].max() < 1e-4, f"{name}: still {d[-1000:].max():.3e} A apart at 0.1 s"
+        sa, sb = snr_db(a[:, 0], a[:, 1], k0=2_000), snr_db(b[:, 0], b[:, 1], k0=2_000)
+        assert abs(sa - sb) < 0.01, f"{name}: SNR {sa:.3f} dB (libcosim) vs {sb:.3f} dB (Ecos)"
+        return
     d = np.abs(a - b).max()
     assert d < 1e-9, f"{name}: libcosim and Ecos differ by {d:.3e} A"
     if name == "Table2Cell":
