@@ -318,6 +318,65 @@ fn modulator_ticks_in_blocks(
     })
 }
 
+/// ns per tick of the vector modulator in FMI 3.0 block steps of `n` ticks, the fmi3DoStep
+/// timed: DELSIG NTF of `order` (h_inf 2 at order 1: 1 − z⁻¹; 1.5 above), look-ahead
+/// `lookahead`, balanced 50 Hz references of 192 V (M = 0.6) precomputed.
+fn vector_ticks_in_blocks(
+    lib: &fmi3::Library,
+    order: i32,
+    lookahead: i32,
+    n: usize,
+    reps: usize,
+) -> Vec<f64> {
+    use fmu_vector::md as vec_md;
+    let vr = vec_md::vr::SAMPLES_PER_STEP;
+    let inst = block_instance(lib, vec_md::INSTANTIATION_TOKEN, vr, n);
+    let h_inf = if order == 1 { 2.0 } else { 1.5 };
+    assert_eq!(
+        inst.set_integer(
+            &[vec_md::vr::ORDER, vec_md::vr::LOOKAHEAD],
+            &[order, lookahead]
+        ),
+        OK
+    );
+    assert_eq!(inst.set_real(&[vec_md::vr::H_INF], &[h_inf]), OK);
+    inst.setup(0.0);
+    assert_eq!((inst.enter_init(), inst.exit_init()), (OK, OK));
+    let period = 2000;
+    // three blocks of references, a after b after c, for each start offset of the period
+    let phase = [0.0, -2.0 * PI / 3.0, 2.0 * PI / 3.0];
+    let refs: Vec<Vec<f64>> = (0..period)
+        .step_by(n.min(period))
+        .map(|k0| {
+            phase
+                .iter()
+                .flat_map(|p| {
+                    (k0..k0 + n).map(move |k| 192.0 * (2.0 * PI * 50.0 * k as f64 * H + p).cos())
+                })
+                .collect()
+        })
+        .collect();
+    let vin = [
+        vec_md::vr::V_A_REF_BLOCK,
+        vec_md::vr::V_B_REF_BLOCK,
+        vec_md::vr::V_C_REF_BLOCK,
+    ];
+    let vout = [
+        vec_md::vr::V_A_BLOCK,
+        vec_md::vr::V_B_BLOCK,
+        vec_md::vr::V_C_BLOCK,
+    ];
+    let mut out = vec![0.0; 3 * n];
+    let h = n as f64 * H;
+    time_blocks(reps, n, |k| {
+        let r = &refs[k % refs.len()];
+        let (s, seconds) = block_step(&inst, (&vin, r), k as f64 * h, h, (&vout, &mut out), true);
+        debug_assert_eq!(s, OK);
+        black_box((s, &out));
+        seconds
+    })
+}
+
 /// One-tick steps: ns per (set v_ref + fmi2DoStep + get v_out), or per fmi2DoStep alone.
 fn modulator_one_tick_calls(
     lib: &Library,
@@ -628,6 +687,8 @@ fn main() {
         order: 8,
         slip: 0.2,
     };
+    // Each figure's median, by key, for the targets stated relative to another figure.
+    let medians = std::cell::RefCell::new(std::collections::HashMap::new());
     let mut push =
         |key: &'static str, label: &str, samples: &dyn Fn() -> Vec<f64>, unit, target| {
             if !want(key) {
@@ -641,6 +702,7 @@ fn main() {
                 target,
             };
             eprintln!("  {:<58} {:>9} {}", f.label, fmt_num(f.value()), f.unit);
+            medians.borrow_mut().insert(key, f.value());
             figs.push(f);
         };
 
@@ -696,6 +758,58 @@ fn main() {
             key,
             label,
             &|| modulator_ticks_in_blocks(&mod_lib3, design, 1000, block_reps, do_step_only),
+            "ns",
+            target,
+        );
+    }
+    // The vector modulator's tick (one quantizer for three legs) against three per-leg ticks:
+    // the hexagon integrator at D = 0 (target: at most three DELSIG 4 block ticks), and what
+    // the look-ahead costs (order 2, where it chooses differently).
+    let vector_lib3 = fmi3::Library::load(&fmi_import::release_library("fmu_vector"))
+        .expect("load vector modulator (FMI 3.0)");
+    for (key, label, order, lookahead) in [
+        (
+            "vector_order1_d0_ns_per_block_tick",
+            "vector ΔΣ order 1, D = 0, ns/tick in 1000-tick blocks (doStep)",
+            1,
+            0,
+        ),
+        (
+            "vector_order4_d0_ns_per_block_tick",
+            "vector ΔΣ DELSIG 4, D = 0, ns/tick in 1000-tick blocks (doStep)",
+            4,
+            0,
+        ),
+        (
+            "vector_order2_d1_ns_per_block_tick",
+            "vector ΔΣ order 2, D = 1, ns/tick in 1000-tick blocks (doStep)",
+            2,
+            1,
+        ),
+        (
+            "vector_order2_d2_ns_per_block_tick",
+            "vector ΔΣ order 2, D = 2, ns/tick in 1000-tick blocks (doStep)",
+            2,
+            2,
+        ),
+        (
+            "vector_order2_d3_ns_per_block_tick",
+            "vector ΔΣ order 2, D = 3, ns/tick in 1000-tick blocks (doStep)",
+            2,
+            3,
+        ),
+    ] {
+        let target = (order == 1)
+            .then(|| {
+                let m = medians.borrow();
+                m.get("modulator_delsig4_ns_per_block_tick")
+                    .map(|x| 3.0 * x)
+            })
+            .flatten();
+        push(
+            key,
+            label,
+            &|| vector_ticks_in_blocks(&vector_lib3, order, lookahead, 1000, block_reps),
             "ns",
             target,
         );

@@ -36,9 +36,22 @@ pub const fn clarke(x: [f64; 3]) -> C64 {
 }
 
 /// The legs of state `s`: +1 where its bit is set, −1 elsewhere.
+#[inline]
 pub const fn legs(s: u8) -> [f64; 3] {
-    [leg(s, 0), leg(s, 1), leg(s, 2)]
+    LEGS[(s & 0b111) as usize]
 }
+
+/// [`legs`] of the eight states, evaluated by the compiler (a lookup, not three branches, in
+/// the tick loop).
+const LEGS: [[f64; 3]; 8] = {
+    let mut v = [[0.0; 3]; 8];
+    let mut s = 0;
+    while s < 8 {
+        v[s] = [leg(s as u8, 0), leg(s as u8, 1), leg(s as u8, 2)];
+        s += 1;
+    }
+    v
+};
 
 const fn leg(s: u8, k: u8) -> f64 {
     if s >> k & 1 == 1 {
@@ -107,13 +120,16 @@ pub fn nearest_state(y: C64, prev: u8, lambda: f64) -> u8 {
 /// [`nearest_state`] for λ = 0 by projections: every active vector has |V|² = 16/9, so the
 /// nearest active one has the largest y·V, and it is nearer than the zero vector iff
 /// y·V > 8/9 (|y − V|² < |y|²). Equal to the cost comparison but for the rounding of exact ties.
+#[inline]
 pub fn nearest_vector(y: C64, prev: u8) -> u8 {
+    // Opposite states have exactly opposite vectors (V₆ = −V₁, V₅ = −V₂, V₃ = −V₄), so three
+    // products give all six dots, bit for bit, taken in the order s = 1…6.
+    let dot = |s: usize| y.re * VECTORS[s].re + y.im * VECTORS[s].im;
+    let (d1, d2, d4) = (dot(1), dot(2), dot(4));
     let mut best = (f64::NEG_INFINITY, 0u8);
-    for s in 1..7u8 {
-        let v = VECTORS[s as usize];
-        let dot = y.re * v.re + y.im * v.im;
-        if dot > best.0 {
-            best = (dot, s);
+    for (d, s) in [(d1, 1), (d2, 2), (-d4, 3), (d4, 4), (-d2, 5), (-d1, 6)] {
+        if d > best.0 {
+            best = (d, s);
         }
     }
     if best.0 > 8.0 / 9.0 {
@@ -376,6 +392,7 @@ impl VectorModulator {
     }
 
     /// One tick with the reference `u` (αβ, units of the rail).
+    #[inline]
     pub fn tick(&mut self, u: C64) -> VectorTick {
         let r = self.filter.output();
         let y = u + r;
@@ -494,6 +511,31 @@ mod tests {
         }
         // the transform of a common value vanishes exactly
         assert_eq!(clarke([0.3, 0.3, 0.3]), C64::new(0.0, 0.0));
+    }
+
+    /// What nearest_vector's three products rely on: opposite states' vectors are exact
+    /// negations, and the three-product choice is the six-product one on random inputs.
+    #[test]
+    fn opposite_states_have_exactly_opposite_vectors() {
+        for s in 1..7u8 {
+            assert_eq!(state_vector(7 - s), -state_vector(s));
+        }
+        for y in references(20_000, 1.6, 13) {
+            let mut best = (f64::NEG_INFINITY, 0u8);
+            for s in 1..7u8 {
+                let v = state_vector(s);
+                let d = y.re * v.re + y.im * v.im;
+                if d > best.0 {
+                    best = (d, s);
+                }
+            }
+            let s = if best.0 > 8.0 / 9.0 {
+                best.1
+            } else {
+                zero_state(3)
+            };
+            assert_eq!(nearest_vector(y, 3), s, "{y}");
+        }
     }
 
     #[test]

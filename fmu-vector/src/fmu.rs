@@ -438,7 +438,7 @@ impl CoSimModel for VectorDeltaSigmaModulator {
             if j >= record_from {
                 for (k, r) in recent.iter_mut().enumerate() {
                     if changed >> k & 1 == 1 {
-                        r.extend(first, &[j as u64], 0);
+                        r.push(first + j as u64);
                     }
                 }
             }

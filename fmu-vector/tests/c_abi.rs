@@ -252,7 +252,8 @@ fn the_references_zero_sequence_has_no_effect() {
 #[test]
 fn bad_parameters_are_refused_naming_them() {
     let lib = library();
-    let cases: Vec<(&str, Box<dyn Fn(&Instance) -> i32>)> = vec![
+    type Set = Box<dyn Fn(&Instance) -> i32>;
+    let cases: Vec<(&str, Set)> = vec![
         (
             "switching_penalty",
             Box::new(|i| i.set_real(&[vr::SWITCHING_PENALTY], &[-0.1])),
