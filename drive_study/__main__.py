@@ -1,7 +1,9 @@
 """Reproduce Tables I and II and Figs. 2 and 3 of Callegari & Bizzarri (ICECS 2012) through the
 FMUs (dist/DeltaSigmaModulator.fmu, dist/InductionMotor.fmu) with fmpy, then the studies beyond
-the paper: the coupling (also with dist/ThreePhaseSource.fmu), the three-phase drive and ΔΣ
-against PWM (Table IV, with dist/fmi3/PwmModulator.fmu).
+the paper: the coupling (also with dist/ThreePhaseSource.fmu), the three-phase drive, ΔΣ
+against PWM (Table IV, with dist/fmi3/PwmModulator.fmu) and vector ΔΣ against per-leg ΔΣ and
+PWM with its zero sequences on one fine current grid (Table V, with
+dist/fmi3/VectorDeltaSigmaModulator.fmu).
 
 Everything physical comes out of the FMUs:
   * Table I   -- the modulator's calculated parameters `predicted_snr_paper_db` (the paper's
@@ -20,7 +22,7 @@ import pathlib
 import sys
 import time
 
-from . import coupling, paper, plots, pwm, report, tables, three_phase
+from . import coupling, paper, plots, pwm, report, table5, tables, three_phase
 from .fmu import DIST, ROOT, fmu_file, open_fmu
 from .fmu import SAMPLES_PER_STEP as SAMPLES_PER_STEP_VAR
 from .paper import DESIGNS, N_STEPS, PAPER_TABLE1, PAPER_TABLE2, H
@@ -107,7 +109,23 @@ def main(argv=None):
         coupling_md = coupling_md + "\n" + report.pwm_section(p4)
         log(f"  done in {timing['pwm']:.1f} s")
     else:
+        p4 = None
         log(f"ΔΣ against PWM: skipped, {fmu_file('PwmModulator', args.dist, fmi3=True)} missing (scripts/build-fmus)")
+
+    needed = [fmu_file(n, args.dist, fmi3=True) for n in table5.MODELS]
+    if all(p.exists() for p in needed):
+        log(f"Table V: vector ΔΣ against per-leg ΔΣ and PWM, one {table5.GRID * 1e6:g} µs current grid (FMI 3.0 block steps)")
+        t0 = time.perf_counter()
+        p5 = table5.study_table5(args.dist, processes=args.processes)
+        p5["cm_grid_bias"] = table5.cm_grid_bias()
+        timing["table5"] = time.perf_counter() - t0
+        table5.write_table5_csv(out / "table5.csv", p5)
+        plots.fig_vector_dsm(out / "vector_dsm.png", p5)
+        before = table5.table4_as_read(p4) if p4 is not None else None
+        coupling_md = coupling_md + "\n" + report.table5_section(p5, before, "Table IV above (its own grids)")
+        log(f"  done in {timing['table5']:.1f} s")
+    else:
+        log("Table V: skipped, " + ", ".join(str(p) for p in needed if not p.exists()) + " missing (scripts/build-fmus)")
 
     log("Figures")
     t0 = time.perf_counter()
@@ -139,9 +157,10 @@ def main(argv=None):
     print(f"Table I {timing['table1']:.1f} s, Table II {timing['table2']:.1f} s "
           f"({t2['processes']} processes), figures {timing['figures']:.1f} s, total {timing['total']:.1f} s")
     print(f"coupling study {timing['coupling']:.1f} s, three-phase study (Table III + load step) "
-          f"{timing['three_phase']:.1f} s" + (f", ΔΣ against PWM {timing['pwm']:.1f} s" if "pwm" in timing else ""))
-    print(f"wrote {out}/table1.csv table2.csv table3.csv table4.csv load_step.csv coupling.csv report.md "
-          "fig2_admittance.png fig3_ntf.png currents.png load_step.png pwm_vs_dsm.png spectra.png")
+          f"{timing['three_phase']:.1f} s" + (f", ΔΣ against PWM {timing['pwm']:.1f} s" if "pwm" in timing else "")
+          + (f", Table V {timing['table5']:.1f} s" if "table5" in timing else ""))
+    print(f"wrote {out}/table1.csv table2.csv table3.csv table4.csv table5.csv load_step.csv coupling.csv report.md "
+          "fig2_admittance.png fig3_ntf.png currents.png load_step.png pwm_vs_dsm.png spectra.png vector_dsm.png")
     ok = not bad1 and not bad2 and all(c[2] for c in checks)
     if not ok:
         print("SOME CELLS OR CONCLUSIONS DO NOT REPRODUCE: see report.md", file=sys.stderr)

@@ -16,6 +16,7 @@
   sweep_100_cells_s        the README's 100-cell sweep on a LocalCluster of 2 workers (blocks)
   reproduce_study_s        `python -m drive_study` as scripts/reproduce runs it (every table,
                            figure and the report), in a fresh process
+  table5_s                 Table V's part of it (as the study prints it)
   scripts_test_native_s    the last `scripts/test` run's native part (before the platform
                            checks), with its stages, as it recorded them in target/
 
@@ -25,6 +26,7 @@ import argparse
 import json
 import math
 import pathlib
+import re
 import shutil
 import statistics
 import subprocess
@@ -39,8 +41,9 @@ from . import pwm, tables, three_phase
 from .fmu import ROOT, fmu_file, open_fmu
 from .paper import AMPLITUDE, DESIGNS, FREQUENCY, K_START, N_STEPS, SLIPS, H, snr_db
 
-TARGETS = {"three_phase_fmpy_blocks_s": 1.5, "sweep_100_cells_s": 3.0, "reproduce_study_s": 35.0,
-           "scripts_test_native_s": 720.0}
+#: reproduce_study_s: the study's 35 s before Table V and Table V's own 90 s
+TARGETS = {"three_phase_fmpy_blocks_s": 1.5, "sweep_100_cells_s": 3.0, "reproduce_study_s": 35.0 + 90.0,
+           "table5_s": 90.0, "scripts_test_native_s": 720.0}
 #: lower bounds: how many times faster than the monolithic pipeline Table II runs through fmpy.
 #: The pipeline's time is its computation with its set-up done (library imported, NTFs given),
 #: like for like with the warm run; the fresh master's ratio is printed without a target.
@@ -116,13 +119,16 @@ def sweep_100():
 
 
 def reproduce_study():
-    """Seconds of the study scripts/reproduce runs, into a scratch directory."""
+    """Seconds of the study scripts/reproduce runs, into a scratch directory, and of its Table V
+    (as it prints it; None if it printed none)."""
     out = pathlib.Path(tempfile.mkdtemp(prefix="bench-study-"))
     try:
         t0 = time.perf_counter()
-        subprocess.run([sys.executable, "-m", "drive_study", "--out", str(out)], check=True,
-                       capture_output=True, text=True)
-        return time.perf_counter() - t0
+        run = subprocess.run([sys.executable, "-m", "drive_study", "--out", str(out)], check=True,
+                             capture_output=True, text=True)
+        seconds = time.perf_counter() - t0
+        m = re.search(r"Table V ([0-9.]+) s", run.stdout)
+        return seconds, float(m.group(1)) if m else None
     finally:
         shutil.rmtree(out, ignore_errors=True)
 
@@ -167,7 +173,10 @@ def main(argv=None):
     if not args.no_sweep:
         results["sweep_100_cells_s"] = [sweep_100()]
     if not args.no_study:
-        results["reproduce_study_s"] = [reproduce_study()]
+        study, table5 = reproduce_study()
+        results["reproduce_study_s"] = [study]
+        if table5 is not None:
+            results["table5_s"] = [table5]
     stages = test_stages()
     native = [s for name, s in stages if name == "native part"]
     if native:

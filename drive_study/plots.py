@@ -210,3 +210,64 @@ def fig_spectra(path, r):
     fig.tight_layout()
     fig.savefig(path, dpi=120)
     plt.close(fig)
+
+
+#: Table V's figure: (color, line style, marker) per design; the regular-sampling PWM rows are left out
+VECTOR_STYLE = {"vector_o1": ("tab:blue", "-", "o"), "vector_o1_h15": ("deepskyblue", "-", "h"),
+                "vector_o1_pen": ("tab:cyan", "-", "s"), "vector_o1_pen_la4": ("navy", "-", "D"),
+                "vector_o2": ("tab:purple", "-", "^"), "vector_o3": ("tab:pink", "-", "v"),
+                "vector_o4": ("tab:brown", "-", "<"), "vector_motor_fir": ("tab:green", "-", ">"),
+                "delsig": ("black", "--", "o"), "motor_fir_0.2_bz": ("grey", "--", "s"),
+                "pwm_natural": ("tab:red", ":", "x"), "pwm_natural_svpwm": ("tab:orange", ":", "*"),
+                "pwm_natural_dpwm1": ("gold", ":", "+")}
+
+
+def fig_vector_dsm(path, r):
+    """Table V: SNR and common mode against the switching rate (M = 0.6, Λ = 1.366 N·m), SNR
+    against M at 60 kHz, and the current-error spectra of table5.SPECTRUM_ROWS."""
+    from . import table5 as t5
+    plt = mpl()
+    fig, ax = plt.subplots(2, 2, figsize=(14, 10))
+    keys = [k for k in VECTOR_STYLE if k in r["keys"]]
+    for k in keys:
+        color, ls, mk = VECTOR_STYLE[k]
+        pts = sorted((c["switching_rate"] / 1e3, c["snr_db"], c["cm_rms_v"]) for (kk, _, load, m), c in r["cells"].items()
+                     if kk == k and load == t5.SPECTRUM_LOAD and m == t5.M_TABLE)
+        x = [p[0] for p in pts]
+        ax[0, 0].plot(x, [p[1] for p in pts], ls=ls, marker=mk, color=color, ms=5, label=t5.label(k))
+        ax[0, 1].plot(x, [p[2] for p in pts], ls=ls, marker=mk, color=color, ms=5, label=t5.label(k))
+        sw = [(m, r["sweep"].get((k, m))) for m in t5.M_SWEEP]
+        sw = [(m, c["snr_db"]) for m, c in sw if c]
+        if sw:
+            ax[1, 0].plot(*zip(*sw), ls=ls, marker=mk, color=color, ms=6, label=t5.label(k))
+    for a in (ax[0, 0], ax[0, 1]):
+        a.set_xscale("log")
+        a.set_xlabel("switching rate per leg [kHz]")
+        for x in t5.TARGET_RATES:
+            a.axvline(x / 1e3, color="grey", lw=0.6, ls=":")
+    ax[0, 0].set_ylabel("SNR of i_a [dB]")
+    ax[0, 0].set_title(f"SNR, M = {t5.M_TABLE:g}, Λ = {t5.SPECTRUM_LOAD} N·m (every measured cell)")
+    ax[0, 1].legend(*ax[0, 0].get_legend_handles_labels(), fontsize=7, ncol=2, loc="center")   # the common mode's empty band
+    ax[0, 1].set_ylabel("common-mode voltage [V rms]")
+    ax[0, 1].set_title("common mode (v_a + v_b + v_c)/3 of the legs")
+    ax[1, 0].set_xlabel("modulation index M (of the 320 V rail)")
+    ax[1, 0].set_ylabel("SNR of i_a [dB]")
+    ax[1, 0].set_title(f"SNR at ≈ {t5.SWEEP_RATE / 1e3:g} kHz per leg, Λ = {t5.SWEEP_LOAD:g} N·m")
+    ax[1, 0].axvline(2 / np.sqrt(3), color="grey", lw=0.8, ls=":")
+    ax[1, 0].axvline(1.0, color="grey", lw=0.8, ls=":")
+    spectra = [(key[0], c) for key, c in r["cells"].items() if "spectrum" in c]
+    for k, c in sorted(spectra, key=lambda kc: t5.SPECTRUM_ROWS.index(kc[0]) if kc[0] in t5.SPECTRUM_ROWS else 99):
+        color, ls, _ = VECTOR_STYLE.get(k, ("k", "-", "o"))
+        f, mag = c["spectrum"]
+        ax[1, 1].semilogx(f, 20 * np.log10(np.maximum(mag, 1e-12)), color=color, lw=0.8,
+                          label=f"{t5.label(k)}, {c['switching_rate'] / 1e3:.1f} kHz (largest line {c['spectral_peak_db']:.1f} dB)")
+    ax[1, 1].set_xlabel("frequency [Hz]")
+    ax[1, 1].set_ylabel("current error, dB re the fundamental")
+    ax[1, 1].set_ylim(-140, 0)
+    ax[1, 1].set_title(f"current-error spectrum (largest line per band), M = {t5.M_TABLE:g}, Λ = {t5.SPECTRUM_LOAD} N·m")
+    ax[1, 1].legend(fontsize=7, loc="upper left")
+    fig.suptitle(f"Table V — vector ΔΣ, per-leg ΔΣ and carrier PWM on one {t5.GRID * 1e6:g} µs current grid "
+                 "(three-phase nonlinear drive, 50 Hz)")
+    fig.tight_layout()
+    fig.savefig(path, dpi=110)
+    plt.close(fig)

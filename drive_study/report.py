@@ -208,6 +208,7 @@ Other remarks of the paper on Table II (informative; these are the paper's ✗ m
 * Coupling study (SNR against h and against the master's ordering): {timing.get('coupling', float('nan')):.1f} s.
 * Three-phase study (Table III and the load step): {timing.get('three_phase', float('nan')):.1f} s (target ≤ 60 s; {run_how}).
 * ΔΣ against PWM (Table IV): {timing.get('pwm', float('nan')):.1f} s (target ≤ 60 s; FMI 3.0 block steps of 10 ms).
+* Vector ΔΣ, per-leg ΔΣ and PWM on one current grid (Table V): {timing.get('table5', float('nan')):.1f} s (target ≤ 90 s).
 * Figures: {timing['figures']:.1f} s. Whole study: {timing['total']:.1f} s.
 """
     pathlib.Path(path).write_text(text)
@@ -481,3 +482,205 @@ def pwm_section(r):
                   "(`pwm_vs_dsm.png`).", ""]
     lines.append(f"Spectra (`spectra.png`) at Λ = {SPECTRUM_LOAD} N·m. Comparison wall time: {r['wall_s']:.1f} s (fmpy, FMI 3.0 block steps, 2 processes).")
     return "\n".join(lines) + "\n"
+
+
+def _khz(x):
+    return f"{x / 1e3:.4g}"
+
+
+def table5_section(r, t4_before=None, before_name="results/table4.csv"):
+    """Markdown: Table V (vector ΔΣ against per-leg ΔΣ and PWM with its zero sequences), the
+    modulation-index sweep, the answers and the targets, all computed from the measured table;
+    `t4_before` ({(design, clock, load): figures}, table5.read_table4_csv's shape): Table IV as
+    measured before, for the re-measurement on the common grid."""
+    from . import table5 as t5
+    keys, tab = r["keys"], r["table"]
+    vec = t5.vector_keys(r)
+
+    def fmt(c, field, spec):
+        return "—" if c is None else (format(c[field], spec) + ("*" if c["overload"] else ""))
+
+    lines = ["## Table V — vector ΔΣ against per-leg ΔΣ and PWM with its zero sequences (beyond the paper)", "",
+             f"The three-phase nonlinear drive of Table III (M = {t5.M_TABLE:g}: {t5.M_TABLE * t5.V_FS:g} V of the {t5.V_FS:g} V rail, 50 Hz;",
+             "both motors start in the steady state of the ideal supply; the reference motor is fed the ideal voltages), over",
+             f"[{SKIP}, {t5.RUN_SECONDS}) s. Every voltage is an FMU's: the commands are `ThreePhaseSource.fmu`'s block outputs (at each",
+             "modulator tick for ΔΣ, at each grid sub-interval for PWM and the reference motor, with its `zero_sequence` none /",
+             "min_max (SVPWM) / dpwm1 for PWM), the legs `VectorDeltaSigmaModulator.fmu` (one instance), three `DeltaSigmaModulator.fmu`",
+             "or three `PwmModulator.fmu`, the currents `InductionMotor.fmu`'s, all FMI 3.0 block steps of 10 ms.", "",
+             f"**One current grid for every design and the reference: {t5.GRID * 1e6:g} µs** (the motor's block sub-interval). A ΔΣ clock's",
+             f"period is a whole number (≥ {t5.MIN_TICK_SUBINTERVALS}) of sub-intervals and each tick's level is repeated over them (the pulse",
+             "train itself, never per-tick averages); PWM legs are stepped on the grid, their block output the exact average over",
+             "each sub-interval. The clocks: each ΔΣ design's switchings per leg and tick ρ was probed first (the modulator alone,",
+             f"{t5.PROBE_SECONDS:g} s at {t5.PROBE_FS / 1e3:g} kHz), then the grid clocks nearest to rate/ρ for the target rates "
+             + ", ".join(_khz(x) for x in t5.TARGET_RATES) + " kHz",
+             "(the lowest rounded down, the highest up); PWM f_c = rate/2 (rate·3/4 for DPWM1, whose legs rest a third of the",
+             "time). The figures at the target rates are interpolated linearly in log rate between a design's cells (as Table IV's",
+             f"comparison; at most {t5.EXTRAPOLATE:.0%} beyond the measured range along the end segment). Switching rate: per leg, all",
+             "transitions / 3 per second. Common mode: rms of (v_a + v_b + v_c)/3 of the legs on the grid. `*`: a modulator's",
+             "overload / overmodulation flag was raised in a cell used.", "",
+             "ρ at M = " + f"{t5.M_TABLE:g}: " + ", ".join(f"{k} {r['rho'][(k, t5.M_TABLE)]:.4f}" for k in keys if (k, t5.M_TABLE) in r["rho"]) + ".", ""]
+    rows_used = [k for k in keys]
+    for load in LOADS:
+        lines += [f"### M = {t5.M_TABLE:g}, {_khz(t5.SWEEP_RATE)} kHz per leg, Λ = {load} N·m", "",
+                  "| design | clocks (kHz) | SNR (dB) | SNR without 50 Hz (dB) | largest line above 100 Hz (dB) | torque ripple (N·m p-p) | common mode (V rms) |",
+                  "|---|---|---:|---:|---:|---:|---:|"]
+        for k in rows_used:
+            c = tab.get((k, t5.SWEEP_RATE, load))
+            clocks = "—" if c is None else " / ".join(_khz(x) for x in c["clocks"])
+            lines.append(f"| {t5.label(k)} | {clocks} | {fmt(c, 'snr_db', '.2f')} | {fmt(c, 'snr_no_fundamental_db', '.2f')} | "
+                         f"{fmt(c, 'spectral_peak_db', '.1f')} | {fmt(c, 'torque_ripple_nm', '.4f')} | {fmt(c, 'cm_rms_v', '.1f')} |")
+        lines.append("")
+    head = " | ".join(f"Λ={load} {_khz(rate)} kHz" for load in LOADS for rate in t5.TARGET_RATES)
+    lines += ["### SNR of i_a (dB) at every target rate", "", f"| design | {head} |", "|---|" + "---:|" * (len(LOADS) * len(t5.TARGET_RATES))]
+    for k in rows_used:
+        lines.append(f"| {t5.label(k)} | " + " | ".join(fmt(tab.get((k, rate, load)), "snr_db", ".2f")
+                                                      for load in LOADS for rate in t5.TARGET_RATES) + " |")
+    lines += ["", f"Largest line above 100 Hz (dB) and common mode (V rms) at Λ = {t5.SPECTRUM_LOAD} N·m:", "",
+              "| design | " + " | ".join(f"line {_khz(x)} kHz" for x in t5.TARGET_RATES) + " | "
+              + " | ".join(f"CM {_khz(x)} kHz" for x in t5.TARGET_RATES) + " |", "|---|" + "---:|" * (2 * len(t5.TARGET_RATES))]
+    for k in rows_used:
+        lines.append(f"| {t5.label(k)} | " + " | ".join(fmt(tab.get((k, x, t5.SPECTRUM_LOAD)), "spectral_peak_db", ".1f") for x in t5.TARGET_RATES)
+                     + " | " + " | ".join(fmt(tab.get((k, x, t5.SPECTRUM_LOAD)), "cm_rms_v", ".1f") for x in t5.TARGET_RATES) + " |")
+    # the sweep
+    lines += ["", f"### Modulation-index sweep: ≈ {_khz(t5.SWEEP_RATE)} kHz per leg, Λ = {t5.SWEEP_LOAD:g} N·m", "",
+              f"M ∈ {{{', '.join(f'{m:g}' for m in t5.M_SWEEP)}}} of the {t5.V_FS:g} V rail at Λ = {t5.SWEEP_LOAD:g} N·m (the load with a steady state at every M: "
+              "1.366 N·m is past breakdown at 96 V). ΔΣ interpolated between the two grid clocks around the rate; PWM one cell at its f_c",
+              "(its measured rate in parentheses where it differs: overmodulation drops pulses). Linear range: M ≤ 1 per leg, M ≤ 2/√3 = 1.155",
+              "with a zero sequence or a vector modulator.", "",
+              "| design | " + " | ".join(f"M = {m:g} SNR (dB)" for m in t5.M_SWEEP) + " | " + " | ".join(f"M = {m:g} line (dB)" for m in t5.M_SWEEP)
+              + " | " + " | ".join(f"M = {m:g} CM (V)" for m in t5.M_SWEEP) + " |", "|---|" + "---:|" * (3 * len(t5.M_SWEEP))]
+    for k in rows_used:
+        sw = [r["sweep"].get((k, m)) for m in t5.M_SWEEP]
+        snr = []
+        for c in sw:
+            rate_note = "" if c is None or abs(c["switching_rate"] / t5.SWEEP_RATE - 1) < 0.01 else f" ({_khz(c['switching_rate'])} kHz)"
+            snr.append(fmt(c, "snr_db", ".2f") + rate_note)
+        lines.append(f"| {t5.label(k)} | " + " | ".join(snr) + " | " + " | ".join(fmt(c, "spectral_peak_db", ".1f") for c in sw)
+                     + " | " + " | ".join(fmt(c, "cm_rms_v", ".1f") for c in sw) + " |")
+    lines.append("")
+    lines += _table5_answers(r, t5, vec)
+    lines += _table5_targets(r, t5)
+    lines += _table4_moves(r, t5, t4_before, before_name)
+    bias = r.get("cm_grid_bias")
+    if bias:
+        lines += [f"Common mode of PWM from sub-interval averages: {t5.label(t5.SVPWM)} at {_khz(t5.SWEEP_RATE)} kHz over one period "
+                  f"gives {bias[0]:.2f} V rms on the {t5.GRID * 1e6:g} µs grid and {bias[1]:.2f} V on a 0.05 µs grid "
+                  f"({100 * (bias[0] / bias[1] - 1):+.2f} %): the PWM rows' common mode is that close to the waveform's; ΔΣ levels are exact on the grid.", ""]
+    walls = r.get("cell_wall_s", {})
+    lines.append(f"Table V wall time: {r['wall_s']:.1f} s ({len(r['cells'])} cells and the references, fmpy, FMI 3.0 block steps, "
+                 f"{r.get('processes', 2)} processes; probes {r['probe_s']:.1f} s; slowest cell "
+                 + (f"{max(walls.values()):.2f} s" if walls else "—") + f"). Run {t5.RUN_SECONDS} s, SNR window from {SKIP} s, as Table IV.")
+    return "\n".join(lines) + "\n"
+
+
+def _table5_answers(r, t5, vec):
+    lines = ["### What it says", ""]
+    if not vec:
+        return lines + ["The vector ΔΣ rows were not run (`VectorDeltaSigmaModulator.fmu` missing): no answer about vector ΔΣ.", ""]
+    gc = t5.gap_closure(r)
+    if gc:
+        at = [g for g in gc if g["rate"] == t5.SWEEP_RATE]
+        fr = [g["fraction"] for g in gc]
+        lines.append("* **How far vector ΔΣ moves ΔΣ towards SVPWM** (SNR at equal switching, M = 0.6; best per-leg row → best vector "
+                     "row, against natural SVPWM): " + "; ".join(
+                         f"Λ = {g['load']}: {g['leg_snr']:.2f} → {g['vector_snr']:.2f} dB ({t5.label(g['vector'])}) against {g['svpwm_snr']:.2f} dB, "
+                         f"{100 * g['fraction']:.0f} % of the gap" for g in at)
+                     + f" at {_khz(t5.SWEEP_RATE)} kHz; over all {len(gc)} rate × load cells {100 * min(fr):.0f} … {100 * max(fr):.0f} % "
+                     "(100 % = as good as SVPWM, above 100 % = better).")
+    o1 = t5.gap_closure_of(r, t5.VECTOR_O1)
+    if o1:
+        lines.append(f"  {t5.label(t5.VECTOR_O1)} alone closes {100 * min(o1):.0f} … {100 * max(o1):.0f} % of it.")
+    wins = t5.beats_svpwm(r)
+    names = {"snr_db": "SNR", "snr_no_fundamental_db": "SNR without 50 Hz", "spectral_peak_db": "largest line above 100 Hz",
+             "torque_ripple_nm": "torque ripple", "cm_rms_v": "common-mode rms"}
+    per = []
+    for field, name in names.items():
+        w = wins.get(field, [])
+        ratio = field in ("torque_ripple_nm", "cm_rms_v")
+        better = [x for x in w if (x[2] > 1.0 if ratio else x[2] > 0.0)]
+        where = lambda x: f"{_khz(x[0][0])} kHz Λ={x[0][1]} M={x[0][2]:g}"
+        if not w:
+            continue
+        if not better:
+            worst = min(w, key=lambda x: x[2])
+            best = max(w, key=lambda x: x[2])
+            per.append(f"{name}: nowhere (the best vector row's is {1 / best[2]:.2f} … {1 / worst[2]:.2f} × SVPWM's)" if ratio else
+                       f"{name}: nowhere (the best vector row {worst[2]:+.2f} … {best[2]:+.2f} dB against SVPWM)")
+        elif len(better) <= 4:
+            per.append(f"{name}: in {len(better)} of {len(w)} places — " + ", ".join(
+                f"{where(x)} by {t5.label(x[1])} ({'×' + format(1 / x[2], '.3f') if ratio else format(x[2], '+.2f') + ' dB'})" for x in better))
+        else:
+            lo, hi = min(x[2] for x in better), max(x[2] for x in better)
+            per.append(f"{name}: in {len(better)} of {len(w)} places, the best vector row's " +
+                       (f"{1 / hi:.3f} … {1 / lo:.3f} × SVPWM's" if ratio else
+                        f"{lo:.2f} … {hi:.2f} dB below SVPWM's" if field == "spectral_peak_db" else f"{lo:.2f} … {hi:.2f} dB above"))
+    lines.append("* **Where vector ΔΣ beats SVPWM** (natural; the best vector row of each place, the places: every rate × load at "
+                 f"M = {t5.M_TABLE:g} and the sweep's other M): " + "; ".join(per) + ".")
+    la = t5.lookahead_gain(r)
+    if la:
+        parts = []
+        for with_, base in t5.LOOKAHEAD_PAIRS:
+            x = [g for g in la if g[0] == with_]
+            if x and all(abs(v) < 1e-9 for g in x for v in g[4:]):
+                parts.append(f"{t5.label(with_)} against {t5.label(base)}: nothing, the same figures in every cell (the same decisions)")
+            elif x:
+                parts.append(f"{t5.label(with_)} against {t5.label(base)}: SNR {min(g[4] for g in x):+.2f} … {max(g[4] for g in x):+.2f} dB, "
+                             f"largest line {min(g[5] for g in x):+.1f} … {max(g[5] for g in x):+.1f} dB, common mode "
+                             f"{min(g[6] for g in x):+.1f} … {max(g[6] for g in x):+.1f} V")
+        lines.append("* **What the look-ahead buys** at equal switching rate (all rates and loads, M = 0.6): " + "; ".join(parts) + ".")
+    orders = [k for k in ("vector_o1", "vector_o1_h15", "vector_o2", "vector_o3", "vector_o4", "vector_motor_fir") if k in r["keys"]]
+    at = {k: [t5.value(r, k, t5.SWEEP_RATE, load, "snr_db") for load in LOADS] for k in orders}
+    if orders and all(None not in v for v in at.values()):
+        lines.append(f"* **NTF order of the vector loop** at {_khz(t5.SWEEP_RATE)} kHz, M = 0.6 (Λ = " + ", ".join(f"{x}" for x in LOADS) + "): "
+                     + "; ".join(f"{t5.label(k)} " + " / ".join(f"{v:.2f}" for v in at[k]) + " dB" for k in orders) + ".")
+    pen = [k for k in ("vector_o1_pen",) if k in r["keys"]]
+    for k in pen:
+        d = [t5.value(r, k, rate, load, "snr_db") - t5.value(r, "vector_o1", rate, load, "snr_db")
+             for rate in t5.TARGET_RATES for load in LOADS
+             if t5.value(r, k, rate, load, "snr_db") is not None and t5.value(r, "vector_o1", rate, load, "snr_db") is not None]
+        rho = r["rho"][(k, t5.M_TABLE)] / r["rho"][("vector_o1", t5.M_TABLE)]
+        if d:
+            lines.append(f"* **The switching penalty** λ = {t5.PENALTY:g}: ρ × {rho:.3f} (fewer switchings per tick), SNR at equal switching "
+                         f"rate {min(d):+.2f} … {max(d):+.2f} dB against λ = 0.")
+    lines.append("")
+    return lines
+
+
+def _table5_targets(r, t5):
+    lines = ["### The targets of the quick linearized model, on the nonlinear drive", "",
+             "| target | verdict | margins (dB; ≥ 0 holds) |", "|---|---|---|"]
+    for t in t5.targets(r):
+        m = [x for _, x in t["margins"]]
+        span = f"{min(m):+.2f} … {max(m):+.2f}" if m else "—"
+        at = ", ".join(f"{_khz(w[0])} kHz Λ={w[1]} M={w[2]:g}: {x:+.2f}" for w, x in t["margins"]) if len(m) <= 4 else span
+        lines.append(f"| {t['statement']} | **{t5.verdict(t)}** | {at} |")
+    lines.append("")
+    return lines
+
+
+def _table4_moves(r, t5, before, before_name):
+    if not before:
+        return []
+    mv = t5.table4_moves(r, before)
+    if not mv:
+        return []
+    lines = [f"### Table IV re-measured on the {t5.GRID * 1e6:g} µs grid", "",
+             f"Table IV's rows at its clocks, now on the common grid, against {before_name} (ΔΣ there on h = 1/fs: each tick's",
+             "level held, the current averaged over the tick; PWM on h = 1/(20·f_c)). Δ = grid − before:", "",
+             "| design | clock (kHz) | " + " | ".join(f"ΔSNR Λ={x} (dB)" for x in LOADS) + " | " + " | ".join(f"Δline Λ={x} (dB)" for x in LOADS)
+             + " | torque ripple ratio |", "|---|---:|" + "---:|" * (2 * len(LOADS) + 1)]
+    by = {}
+    for key, clock, load, d_snr, _, d_line, ripple in mv:
+        by.setdefault((key, clock), {})[load] = (d_snr, d_line, ripple)
+    for (key, clock), v in by.items():
+        lines.append(f"| {t5.label(key)} | {_khz(clock)} | " + " | ".join(f"{v[x][0]:+.2f}" if x in v else "—" for x in LOADS) + " | "
+                     + " | ".join(f"{v[x][1]:+.1f}" if x in v else "—" for x in LOADS) + " | "
+                     + " / ".join(f"{v[x][2]:.3f}" for x in LOADS if x in v) + " |")
+    lines.append("")
+    summary = []
+    for key in t5.TABLE4_CLOCKS:
+        d = [x[3] for x in mv if x[0] == key]
+        if d:
+            summary.append(f"{t5.label(key)} {min(d):+.2f} … {max(d):+.2f} dB")
+    lines += ["SNR moved per row: " + "; ".join(summary) + ".", ""]
+    return lines
