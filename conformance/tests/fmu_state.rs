@@ -40,7 +40,10 @@ fn configure(kind: Kind, inst: &dyn Slave, variant: u32) {
         VECTOR if variant % 2 == 1 => {
             // an order-3 loop with penalty, look-ahead and dither: every part of its state
             let vr = |name| kind.vr(name);
-            assert_eq!(inst.set_integer(&[vr("order"), vr("lookahead")], &[3, 2]), OK);
+            assert_eq!(
+                inst.set_integer(&[vr("order"), vr("lookahead")], &[3, 2]),
+                OK
+            );
             assert_eq!(
                 inst.set_real(
                     &[vr("h_inf"), vr("switching_penalty"), vr("dither")],
