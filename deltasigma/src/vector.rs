@@ -392,7 +392,7 @@ impl VectorModulator {
     }
 
     /// One tick with the reference `u` (αβ, units of the rail).
-    #[inline]
+    #[inline(always)]
     pub fn tick(&mut self, u: C64) -> VectorTick {
         let r = self.filter.output();
         let y = u + r;

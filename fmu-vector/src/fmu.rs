@@ -434,7 +434,7 @@ impl CoSimModel for VectorDeltaSigmaModulator {
         // Only the changes of the last `window` ticks can count for switching_rate_recent.
         let record_from = step.end.saturating_sub(window).saturating_sub(first) as usize;
         let recent = &mut self.legs.each_mut().map(|l| &mut l.recent);
-        let mut note = |j: usize, changed: u8| {
+        let note = |j: usize, changed: u8| {
             if j >= record_from {
                 for (k, r) in recent.iter_mut().enumerate() {
                     if changed >> k & 1 == 1 {
@@ -455,10 +455,10 @@ impl CoSimModel for VectorDeltaSigmaModulator {
         let overload = if block {
             let levels = [&mut *la, &mut *lb, &mut *lc];
             let mut io = BlockIo::new([ra, rb, rc], levels, count, v_full_scale);
-            m.run(0, count, &mut io, &mut totals, self.watch.bound, &mut note)
+            m.run(0, count, &mut io, &mut totals, self.watch.bound, note)
         } else {
             let mut io = HeldVector(u_held);
-            m.run(0, count, &mut io, &mut totals, self.watch.bound, &mut note)
+            m.run(0, count, &mut io, &mut totals, self.watch.bound, note)
         };
         self.next_tick = first + count as u64;
         if let Some((j, ya)) = overload {
