@@ -1438,8 +1438,9 @@ mod tests {
             }
         }
         // w_m, w_m_start, w_m_block, start_phase, slip, slip_actual, slip_block (motor),
-        // design_slip, eval_slip (modulator), carrier_phase (PWM), phase (source)
-        assert_eq!(n, 11);
+        // design_slip, eval_slip (modulator), carrier_phase (PWM), phase (source),
+        // design_slip (vector modulator)
+        assert_eq!(n, 12);
         let motor = parse(&source("InductionMotor")).unwrap();
         let v = |name: &str| motor.variables.iter().find(|v| v.name == name).unwrap();
         assert_eq!(v("w_m").quantity.as_deref(), Some("AngularVelocity"));
