@@ -662,7 +662,8 @@ fn main() {
         .unwrap_or_default();
     let want = |key: &str| only.is_empty() || only.iter().any(|p| key.starts_with(p.as_str()));
 
-    // `--modulator-so P` / `--motor-so P`: benchmark another build (A/B comparisons).
+    // `--modulator-so P` / `--motor-so P` / `--vector-so P`: benchmark another build (A/B
+    // comparisons).
     let mod_path = value("--modulator-so")
         .map(PathBuf::from)
         .unwrap_or_else(|| fmi_import::release_library("fmu_modulator"));
@@ -765,8 +766,10 @@ fn main() {
     // The vector modulator's tick (one quantizer for three legs) against three per-leg ticks:
     // the hexagon integrator at D = 0 (target: at most three DELSIG 4 block ticks), and what
     // the look-ahead costs (order 2, where it chooses differently).
-    let vector_lib3 = fmi3::Library::load(&fmi_import::release_library("fmu_vector"))
-        .expect("load vector modulator (FMI 3.0)");
+    let vector_path = value("--vector-so")
+        .map(PathBuf::from)
+        .unwrap_or_else(|| fmi_import::release_library("fmu_vector"));
+    let vector_lib3 = fmi3::Library::load(&vector_path).expect("load vector modulator (FMI 3.0)");
     for (key, label, order, lookahead) in [
         (
             "vector_order1_d0_ns_per_block_tick",

@@ -62,12 +62,6 @@ impl RecentChanges {
             .extend(offsets[start..].iter().map(|&o| first + o));
     }
 
-    /// Notes one change at tick `k` (after those held).
-    #[inline]
-    pub fn push(&mut self, k: u64) {
-        self.ticks.push_back(k);
-    }
-
     /// Forgets the changes that left the window of `window` ticks before `next_tick`.
     pub fn trim(&mut self, next_tick: u64, window: u64) {
         let oldest = next_tick.saturating_sub(window);

@@ -125,17 +125,19 @@ pub fn nearest_vector(y: C64, prev: u8) -> u8 {
     // Opposite states have exactly opposite vectors (V₆ = −V₁, V₅ = −V₂, V₃ = −V₄), so three
     // products give all six dots, bit for bit, taken in the order s = 1…6.
     let dot = |s: usize| y.re * VECTORS[s].re + y.im * VECTORS[s].im;
+    // Selects, not branches: which vector wins is as unpredictable as the noise it shapes.
     let (d1, d2, d4) = (dot(1), dot(2), dot(4));
-    let mut best = (f64::NEG_INFINITY, 0u8);
-    for (d, s) in [(d1, 1), (d2, 2), (-d4, 3), (d4, 4), (-d2, 5), (-d1, 6)] {
-        if d > best.0 {
-            best = (d, s);
-        }
+    let (mut best, mut state) = (d1, 1u8);
+    for (d, s) in [(d2, 2), (-d4, 3), (d4, 4), (-d2, 5), (-d1, 6)] {
+        let better = d > best;
+        state = if better { s } else { state };
+        best = if better { d } else { best };
     }
-    if best.0 > 8.0 / 9.0 {
-        best.1
+    let zero = 7 * u8::from((prev & 0b111).count_ones() >= 2);
+    if best > 8.0 / 9.0 {
+        state
     } else {
-        zero_state(prev)
+        zero
     }
 }
 

@@ -52,9 +52,10 @@ impl VectorTotals {
 
 impl VectorModulator {
     /// Runs ticks `from..to` through `io`, adding them to `totals`; `changed(j, legs)` is
-    /// called for each tick whose state differs from the one before (`legs`: a bit per leg
-    /// that changed). After a tick whose |y| exceeds `bound` the loop filter is reset; the
-    /// first such tick and its |y| are returned.
+    /// called for every tick that has a predecessor, `legs` a bit per leg that changed (0 for
+    /// none: the caller records without a branch on it, which no predictor guesses). After a
+    /// tick whose |y| exceeds `bound` the loop filter is reset; the first such tick and its |y|
+    /// are returned.
     pub fn run<T: VectorIo>(
         &mut self,
         from: usize,
@@ -75,12 +76,10 @@ impl VectorModulator {
             }
             if let Some(prev) = totals.last {
                 let m = prev ^ t.state;
-                if m != 0 {
-                    for (k, c) in totals.changes.iter_mut().enumerate() {
-                        *c += (m >> k & 1) as u64;
-                    }
-                    changed(j, m);
+                for (k, c) in totals.changes.iter_mut().enumerate() {
+                    *c += (m >> k & 1) as u64;
                 }
+                changed(j, m);
             }
             totals.last = Some(t.state);
             // |y|² compared, the square root taken only for a new peak or an overload
@@ -150,7 +149,11 @@ mod tests {
             };
             let mut totals = VectorTotals::new(None, 0.0);
             let mut seen = Vec::new();
-            let mut note = |j: usize, legs: u8| seen.push((j, legs));
+            let mut note = |j: usize, legs: u8| {
+                if legs != 0 {
+                    seen.push((j, legs))
+                }
+            };
             assert_eq!(m.run(0, split, &mut io, &mut totals, 1e9, &mut note), None);
             assert_eq!(
                 m.run(split, u.len(), &mut io, &mut totals, 1e9, &mut note),

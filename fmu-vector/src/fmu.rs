@@ -6,6 +6,7 @@
 use deltasigma::clock::TickClock;
 use deltasigma::design::{check_slip, DesignInputs};
 use deltasigma::leg::{Leg, OverloadWatch, RecentChanges};
+use deltasigma::run::RUN_TICKS;
 use deltasigma::tf::C64;
 use deltasigma::vector::{clarke, legs, nearest_vector, VectorModulator, ACTIVE_LENGTH};
 use deltasigma::vector_run::{HeldVector, VectorIo, VectorTotals};
@@ -70,6 +71,8 @@ pub struct VectorDeltaSigmaModulator {
     /// The window of `switching_rate_recent` for (fs, eval_frequency), computed when they
     /// change, not per step.
     window: ((f64, f64), u64),
+    /// Where a step's runs write the legs' changes (kept: no allocation per step).
+    scratch: Box<ChangedTicks>,
 }
 
 impl VectorDeltaSigmaModulator {
@@ -194,6 +197,7 @@ impl CoSimModel for VectorDeltaSigmaModulator {
             blocks: BlockPorts::new(md::BLOCKS.ports),
             applied: Design::default(),
             window: ((f64::NAN, f64::NAN), 0),
+            scratch: Box::new([[0; RUN_TICKS]; 3]),
         }
     }
 
@@ -433,16 +437,6 @@ impl CoSimModel for VectorDeltaSigmaModulator {
         let mut totals = VectorTotals::new((first > 0).then_some(self.state), self.watch.peak);
         // Only the changes of the last `window` ticks can count for switching_rate_recent.
         let record_from = step.end.saturating_sub(window).saturating_sub(first) as usize;
-        let recent = &mut self.legs.each_mut().map(|l| &mut l.recent);
-        let note = |j: usize, changed: u8| {
-            if j >= record_from {
-                for (k, r) in recent.iter_mut().enumerate() {
-                    if changed >> k & 1 == 1 {
-                        r.push(first + j as u64);
-                    }
-                }
-            }
-        };
         let block = self.blocks.samples() > 1;
         let [ra, rb, rc, la, lb, lc] = self.blocks.disjoint_mut([
             REFERENCE_BLOCKS[0],
@@ -452,13 +446,20 @@ impl CoSimModel for VectorDeltaSigmaModulator {
             LEVEL_BLOCKS[1],
             LEVEL_BLOCKS[2],
         ]);
+        let mut span = Span {
+            modulator: m,
+            first,
+            record_from,
+            bound: self.watch.bound,
+            scratch: &mut self.scratch,
+            recent: self.legs.each_mut().map(|l| &mut l.recent),
+        };
         let overload = if block {
             let levels = [&mut *la, &mut *lb, &mut *lc];
             let mut io = BlockIo::new([ra, rb, rc], levels, count, v_full_scale);
-            m.run(0, count, &mut io, &mut totals, self.watch.bound, note)
+            span.run(count, &mut io, &mut totals)
         } else {
-            let mut io = HeldVector(u_held);
-            m.run(0, count, &mut io, &mut totals, self.watch.bound, note)
+            span.run(count, &mut HeldVector(u_held), &mut totals)
         };
         self.next_tick = first + count as u64;
         if let Some((j, ya)) = overload {
@@ -590,6 +591,54 @@ impl CoSimModel for VectorDeltaSigmaModulator {
         }
         self.applied = self.design.clone();
         Ok(())
+    }
+}
+
+/// The ticks of one step in runs of at most [`RUN_TICKS`]: each run writes the offsets of
+/// each leg's changes (from `record_from` on, for `switching_rate_recent`) into `scratch`
+/// without a branch, appended to the legs' recent windows after it.
+struct Span<'a> {
+    modulator: &'a mut VectorModulator,
+    first: u64,
+    record_from: usize,
+    bound: f64,
+    scratch: &'a mut ChangedTicks,
+    recent: [&'a mut RecentChanges; 3],
+}
+
+/// Per leg, the offsets of a run's changes.
+type ChangedTicks = [[u64; RUN_TICKS]; 3];
+
+impl Span<'_> {
+    /// Runs `count` ticks through `io`; the first overload (tick offset, |y|) if any.
+    fn run<T: VectorIo>(
+        &mut self,
+        count: usize,
+        io: &mut T,
+        totals: &mut VectorTotals,
+    ) -> Option<(usize, f64)> {
+        let mut overload = None;
+        let mut j = 0;
+        while j < count {
+            let end = (j + RUN_TICKS).min(count);
+            let mut n = [0usize; 3];
+            let (scratch, record_from) = (&mut *self.scratch, self.record_from);
+            let note = |jj: usize, changed: u8| {
+                let counted = usize::from(jj >= record_from);
+                for (k, (at, n)) in scratch.iter_mut().zip(&mut n).enumerate() {
+                    // n ≤ the run's ticks before jj < RUN_TICKS: the mask elides the check
+                    at[*n & (RUN_TICKS - 1)] = jj as u64;
+                    *n += usize::from(changed >> k & 1) & counted;
+                }
+            };
+            let ran = self.modulator.run(j, end, io, totals, self.bound, note);
+            overload = overload.or(ran);
+            for (r, (at, &n)) in self.recent.iter_mut().zip(self.scratch.iter().zip(&n)) {
+                r.extend(self.first, &at[..n], 0);
+            }
+            j = end;
+        }
+        overload
     }
 }
 
