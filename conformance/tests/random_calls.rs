@@ -1207,7 +1207,9 @@ impl<'a> Fuzzer<'a> {
 fn random_call_sequences_agree_with_the_state_machine() {
     let calls = env_usize(
         "CONFORMANCE_CALLS",
-        if under_valgrind() { 3000 } else { 200_000 },
+        // under valgrind enough calls that each FMU's states are saved and restored a few
+        // times (with five FMUs 3000 calls restored one state; 20 000 restore over 20)
+        if under_valgrind() { 20_000 } else { 200_000 },
     ) as u64;
     let seed = std::env::var("CONFORMANCE_SEED")
         .ok()
