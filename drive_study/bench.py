@@ -13,7 +13,7 @@
   pwm_cell_s / dsm_cell_s  one cell of Table IV (three legs + the nonlinear motor, 0.7 s, blocks
                            of 10 ms): PWM natural sampling at f_c = 30 kHz, ΔΣ (DELSIG) at fs =
                            100 kHz — both about 60 kHz switching
-  sweep_100_cells_s        the README's 100-cell sweep on a LocalCluster of 2 workers (blocks)
+  sweep_100_cells_s        the 100-cell sweep of docs/sweeps.md on a LocalCluster of 2 workers (blocks)
   reproduce_study_s        `python -m drive_study` as scripts/reproduce runs it (every table,
                            figure and the report), in a fresh process
   table5_s                 Table V's part of it (as the study prints it)

@@ -296,7 +296,7 @@ def copy_to_platform(d, platform):
     with open(target / "README.md", "a", encoding="utf-8") as f:
         f.write(f"\nThe references are the {native} binary's; scripts/test-platforms replays the FMI 2.0 "
                 f"co-simulation scenario with this platform's binary of the same FMU (under Wine or "
-                f"qemu-user) and compares it bit for bit; the project's README (Platforms) states "
+                f"qemu-user) and compares it bit for bit; the project's documentation (docs/platforms.md) states "
                 f"any difference and its cause.\n")
     return target
 

@@ -1,11 +1,14 @@
-"""Docs that run: every code example in README.md and in the documentation fragments
+"""Docs that run: every code example in README.md, in the pages of the documentation site
+(docs/**/*.md, built by scripts/docs) and in the documentation fragments
 modelDescription/<Model>.html (packaged as documentation/index.html in dist/<Model>.fmu) is
 executed, and the numbers its comments state are checked.
 
 Examples
-  * README.md: every ```python fenced block, run with cwd = the repository root (its paths are
-    'dist/...'); ids README-1, README-2, ...; every ```sh block too (bash, cwd = the root, exit
-    status 0), but those of SH_SKIP, each with its reason; ids README-sh-1, ...
+  * README.md and every page of the site, docs/**/*.md (but the folders scripts/docs generates,
+    docs/fmus/ and docs/results/): every ```python fenced block, run with cwd = the repository
+    root (their paths are 'dist/...'); ids README-1, README-2, ..., docs/<page>-1, ...; every
+    ```sh block too (bash, cwd = a copy of the root, exit status 0), but those of SH_SKIP, each
+    with its reason; ids README-sh-1, docs/<page>-sh-1, ...
   * modelDescription/<Model>.html: every <pre> block, HTML entities unescaped, run with
     cwd = dist/ (the examples open '<Model>.fmu'); ids <Model>-1, <Model>-2, ...
   * dist/fmi3/<Model>.fmu's documentation/index.html (the FMI 3.0 page fmi-build generates: an
@@ -43,10 +46,13 @@ The claim's print must be a single-line call and must run at least once. Every b
 contain at least one claim, so an example that stops computing what its text states fails
 instead of passing silently. The block must also exit with status 0.
 
-Quiet: a README block writes nothing but its own print calls' lines (no library log on stdout,
-nothing on stderr), so that what a reader sees is what the README shows. And the README's table
-of the SSP runs (*Masters*) states, cell by cell, the figures that the SSP example's 'prints'
-claims state (test_readme_ssp_table_is_what_the_example_prints).
+Quiet: a block of README.md or of the site writes nothing but its own print calls' lines (no
+library log on stdout, nothing on stderr), so that what a reader sees is what the page shows.
+And the table of the SSP runs (docs/masters.md, *Running the SSP systems*) states, cell by cell,
+the figures that the SSP example's 'prints' claims state
+(test_readme_ssp_table_is_what_the_example_prints); every relative link of README.md names a
+file of the repository, and an anchor of a Markdown page one of its headings (the site's own
+links are checked by scripts/docs: mkdocs build --strict).
 """
 import collections
 import decimal
@@ -63,6 +69,9 @@ from conftest import MODELS
 
 ROOT = pathlib.Path(__file__).resolve().parent.parent
 DIST = ROOT / "dist"
+DOCS = ROOT / "docs"
+#: the folders of docs/ that scripts/docs generates (from dist/ and results/), not pages to run
+DOCS_GENERATED = ("fmus", "results")
 TIMEOUT_S = 300
 
 CLAIM = re.compile(r"^\s*print\(.*\)\s*#\s*(?P<kind>about|prints)\s+"
@@ -71,7 +80,7 @@ CLAIM_WORD = re.compile(r"#\s*(about|prints)\b")
 PRE = re.compile(r"<pre(?:\s[^>]*)?>(.*?)</pre>", re.S | re.I)
 FENCE = re.compile(r"^```python[ \t]*\n(.*?)^```[ \t]*$", re.S | re.M)
 SH_FENCE = re.compile(r"^```sh[ \t]*\n(.*?)^```[ \t]*$", re.S | re.M)
-#: README shell blocks not run here: the first line of the block -> why
+#: shell blocks (README.md, docs/) not run here: the first line of the block -> why
 SH_SKIP = {
     "scripts/reproduce": "the two entry points themselves: scripts/test runs this suite (CI runs "
                          "scripts/test); scripts/reproduce is the study that tests/test_study.py "
@@ -103,9 +112,28 @@ finally:
 """
 
 
+def doc_pages():
+    """The site's pages: docs/**/*.md but the generated folders, sorted."""
+    return sorted(p for p in DOCS.rglob("*.md") if p.relative_to(DOCS).parts[0] not in DOCS_GENERATED)
+
+
+def markdown_docs():
+    """(label, path) of README.md and of each page of the site; labels README, docs/<page>."""
+    return [("README", ROOT / "README.md")] + [(f"docs/{p.relative_to(DOCS).with_suffix('').as_posix()}", p)
+                                               for p in doc_pages()]
+
+
+def md_blocks(path, fence=None):
+    return (fence or FENCE).findall(path.read_text(encoding="utf-8"))
+
+
 def readme_blocks():
-    text = (ROOT / "README.md").read_text(encoding="utf-8")
-    return FENCE.findall(text)
+    return md_blocks(ROOT / "README.md")
+
+
+def docs_blocks():
+    """Every ```python block of README.md and of the site's pages."""
+    return [b for _, path in markdown_docs() for b in md_blocks(path)]
 
 
 def pre_blocks(doc):
@@ -116,9 +144,10 @@ def fragment_blocks(model):
     return pre_blocks((ROOT / "modelDescription" / f"{model}.html").read_text(encoding="utf-8"))
 
 
-def readme_sh_blocks():
-    text = (ROOT / "README.md").read_text(encoding="utf-8")
-    return SH_FENCE.findall(text)
+def sh_blocks():
+    """pytest params of every ```sh block of README.md and of the site's pages."""
+    return [pytest.param(code, id=f"{label}-sh-{k}") for label, path in markdown_docs()
+            for k, code in enumerate(md_blocks(path, SH_FENCE), 1)]
 
 
 def sh_skip_reason(code):
@@ -126,7 +155,7 @@ def sh_skip_reason(code):
     return next((why for start, why in SH_SKIP.items() if first.startswith(start)), None)
 
 
-@pytest.mark.parametrize("code", readme_sh_blocks(), ids=lambda c: c.strip().split()[0])
+@pytest.mark.parametrize("code", sh_blocks())
 def test_readme_shell_block_runs(code, tmp_path):
     """Run in a directory that links the repository's entries but results/, so that what a
     block writes there (e.g. results/sweep) starts empty, as on a fresh clone."""
@@ -142,9 +171,9 @@ def test_readme_shell_block_runs(code, tmp_path):
 
 
 def test_every_sh_skip_names_a_readme_block():
-    firsts = [c.strip().splitlines()[0] for c in readme_sh_blocks()]
+    firsts = [p.values[0].strip().splitlines()[0] for p in sh_blocks()]
     for start in SH_SKIP:
-        assert any(f.startswith(start) for f in firsts), f"SH_SKIP entry {start!r} matches no README block"
+        assert any(f.startswith(start) for f in firsts), f"SH_SKIP entry {start!r} matches no block of README.md or docs/"
 
 
 def fmi3_blocks(model):
@@ -157,7 +186,8 @@ def fmi3_blocks(model):
 
 
 def all_examples():
-    out = [pytest.param(code, ROOT, id=f"README-{k}") for k, code in enumerate(readme_blocks(), 1)]
+    out = [pytest.param(code, ROOT, id=f"{label}-{k}")
+           for label, path in markdown_docs() for k, code in enumerate(md_blocks(path), 1)]
     for model in MODELS:
         out += [pytest.param(code, DIST, id=f"{model}-{k}")
                 for k, code in enumerate(fragment_blocks(model), 1)]
@@ -253,12 +283,12 @@ def check(code, proc, prints, quiet=False):
 
 @pytest.mark.parametrize("code, cwd", all_examples())
 def test_example_runs_and_says_the_truth(code, cwd, tmp_path):
-    where = DIST if cwd == ROOT else cwd   # README blocks open dist/<Model>.fmu
+    where = DIST if cwd == ROOT else cwd   # README and site blocks open dist/<Model>.fmu
     for model in MODELS:
         if f"{model}.fmu" in code and not (where / f"{model}.fmu").exists():
             pytest.fail(f"{where / model}.fmu missing: run scripts/build-fmus first")
     proc, prints = run_block(code, cwd, tmp_path)
-    problems = check(code, proc, prints, quiet=cwd == ROOT)   # the README's blocks: quiet too
+    problems = check(code, proc, prints, quiet=cwd == ROOT)   # README's and the site's blocks: quiet too
     assert not problems, "\n".join(problems) + f"\n--- stdout ---\n{proc.stdout[-4000:]}"
     if cwd == ROOT:
         problems = [f"line {no}: the stated {figure} changed to {other} still passes"
@@ -288,6 +318,8 @@ def test_fmi3_doc_has_fmi3_examples_only(model):
 
 def test_every_doc_has_examples():
     assert readme_blocks(), "README.md: no ```python block"
+    assert doc_pages(), "docs/: no page"
+    assert len(docs_blocks()) > len(readme_blocks()), "docs/: no ```python block"
     for model in MODELS:
         assert fragment_blocks(model), f"modelDescription/{model}.html: no <pre> example"
 
@@ -334,12 +366,15 @@ SSP_TABLE_ROW = re.compile(r"^\| `(?P<name>\w+)\.ssp` [^|]*\|(?P<cells>(?:[^|]*\
 SSP_PRINT = re.compile(r'snrs\["(?P<name>\w+)", "(?P<master>[\w.]+)"\]')
 
 
+SSP_PAGE = DOCS / "masters.md"
+
+
 def test_readme_ssp_table_is_what_the_example_prints():
-    """*Masters*: the table of the SSP runs states, for each system and master (libcosim, Ecos,
-    fmpy.ssp), the figure that the SSP example's 'prints' claim states, and that the docs test
-    compares with what the example prints."""
-    text = (ROOT / "README.md").read_text(encoding="utf-8")
-    block = next(b for b in readme_blocks() if "simulate_ssp" in b and "CosimExecution" in b)
+    """docs/masters.md (*Running the SSP systems*): the table of the SSP runs states, for each
+    system and master (libcosim, Ecos, fmpy.ssp), the figure that the SSP example's 'prints'
+    claim states, and that the docs test compares with what the example prints."""
+    text = SSP_PAGE.read_text(encoding="utf-8")
+    block = next(b for b in md_blocks(SSP_PAGE) if "simulate_ssp" in b and "CosimExecution" in b)
     stated = {}
     for line in block.splitlines():
         m, p = SSP_PRINT.search(line), CLAIM.match(line)
@@ -350,4 +385,30 @@ def test_readme_ssp_table_is_what_the_example_prints():
     for name, cells in rows.items():
         for master, cell in zip(("libcosim", "Ecos", "fmpy.ssp"), cells):
             assert cell == f"{stated[name, master]} dB", \
-                f"README table, {name} / {master}: {cell!r}, the example prints {stated[name, master]}"
+                f"{SSP_PAGE.name} table, {name} / {master}: {cell!r}, the example prints {stated[name, master]}"
+
+
+MD_LINK = re.compile(r"\]\((?P<target>[^)\s#]*)(?:#(?P<anchor>[^)\s]+))?\)")
+MD_HEADING = re.compile(r"^#{1,6}\s+(.+?)\s*$", re.M)
+
+
+def slug(heading):
+    """The anchor of a heading, as mkdocs' toc and GitHub make it of a plain heading."""
+    text = re.sub(r"[`*]", "", heading)
+    return re.sub(r"[\s]+", "-", re.sub(r"[^\w\s-]", "", text).strip().lower())
+
+
+def test_readme_links_resolve():
+    """README.md is not part of the site (whose build checks its links): every relative link of
+    it names a file or folder of the repository, and a '#anchor' on a Markdown file one of that
+    file's headings."""
+    text = (ROOT / "README.md").read_text(encoding="utf-8")
+    links = [m for m in MD_LINK.finditer(text) if not re.match(r"[a-z]+:", m["target"])]
+    assert links, "README.md: no relative link (to the documentation)"
+    for m in links:
+        target = (ROOT / m["target"]) if m["target"] else ROOT / "README.md"
+        assert target.exists(), f"README.md links {m['target']!r}, which does not exist"
+        if m["anchor"] and target.suffix == ".md":
+            anchors = {slug(h) for h in MD_HEADING.findall(target.read_text(encoding="utf-8"))}
+            assert m["anchor"] in anchors, f"README.md links {m.group(0)!r}: no such heading in {m['target']}"
+    assert slug("Block steps (FMI 3.0): exact at any multiple of the tick") == "block-steps-fmi-30-exact-at-any-multiple-of-the-tick"

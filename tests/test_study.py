@@ -195,14 +195,16 @@ def test_table2_design_slip_0_6_row_is_best_in_every_column(table2):
         assert t[3, j] >= np.max(t[:, j]) - 0.05, f"column σ={paper.SLIPS[j]}: {t[:, j]}"
 
 
-# --- the README's results table ----------------------------------------------------------------
+# --- the results table (docs/studies/tables-1-2.md) -------------------------------------------
 def test_readme_results_table_is_generated_from_the_cells(table1, table2, tmp_path):
-    """README.md's table is what drive_study.readme_table makes of this session's CSVs."""
+    """The results table of the documentation page of Tables I and II (readme_table.PAGE, once
+    README.md's) is what drive_study.readme_table makes of this session's CSVs."""
     tables.write_table1_csv(tmp_path / "table1.csv", table1)
     tables.write_table2_csv(tmp_path / "table2.csv", table2)
     block = readme_table.render(tmp_path / "table1.csv", tmp_path / "table2.csv")
-    readme = (ROOT / "README.md").read_text(encoding="utf-8")
-    assert readme_table.current_block(readme) == block, "run scripts/reproduce (or python -m drive_study.readme_table)"
+    page = readme_table.PAGE.read_text(encoding="utf-8")
+    assert readme_table.current_block(page) == block, \
+        f"{readme_table.PAGE.relative_to(ROOT)}: run scripts/reproduce (or python -m drive_study.readme_table)"
 
 
 # --- Fig. 2 source ---------------------------------------------------------------------------
