@@ -168,8 +168,13 @@ def test_same_variables_value_references_and_binary_as_fmi2(name):
         binaries3 = {n: n.replace("/linux64/", "/x86_64-linux/").replace("/win64/", "/x86_64-windows/")
                      for n in binaries2}
         assert f"binaries/x86_64-linux/{name}.so" in binaries3.values()
+        # the page's figures are the same files in both (drive_study.docfigs)
+        figures2 = {n for n in z2.namelist() if n.startswith("documentation/") and n.endswith(".png")}
+        assert figures2 and "documentation/ports.png" in figures2
         assert {n for n in z3.namelist() if not n.startswith("terminalsAndIcons/")} == \
-            {"modelDescription.xml", "documentation/index.html", *binaries3.values()}
+            {"modelDescription.xml", "documentation/index.html", *figures2, *binaries3.values()}
+        for n in figures2:
+            assert z3.read(n) == z2.read(n), n
         for n2, n3 in binaries3.items():
             assert z3.read(n3) == z2.read(n2), f"{n3}: one binary of the same model code serves both versions"
         xml2 = z2.read("modelDescription.xml").decode()
@@ -398,7 +403,7 @@ def test_fmpy_simulate_fmu_runs_the_fmi3_fmus_like_the_fmi2_ones():
             assert np.array_equal(r2[o], r3[o]), f"{name}.{o}"
 
 
-PRE = re.compile(r"<h3>Example \(fmpy, FMI 3\.0\)</h3>\s*<pre>\n(.*?)</pre>", re.S)
+PRE = re.compile(r"<h2 id=\"fmi-3-0-calls\">FMI 3\.0 calls</h2>.*?<pre>\n(.*?)</pre>", re.S)
 
 
 @pytest.mark.parametrize("name", NAMES)

@@ -1,18 +1,20 @@
-//! `fmi-build package [--fmi3] [--icons <dir>] [--binary <platform>=<library>]… <ModelIdentifier>
+//! `fmi-build package [--fmi3] [--icons <dir>] [--figures <dir>] [--binary <platform>=<library>]… <ModelIdentifier>
 //! <shared object> <out.fmu>`: packages an FMU (FMI 2.0, or FMI 3.0 with `--fmi3`) from
 //! `modelDescription/<ModelIdentifier>.xml` and `.html` (paths relative to the workspace), the
 //! shared object as the Linux x86-64 binary and each `--binary` (platform by its FMI 3.0 tuple,
 //! `x86_64-windows` or `aarch64-linux`) under the folder of that platform. With `--icons`, the directory's `icon.png`
 //! becomes the FMI 2.0 `model.png` / the FMI 3.0 `terminalsAndIcons/icon.png`; an FMI 3.0 FMU
 //! also gets `modelDescription/<ModelIdentifier>.terminalsAndIcons.xml` if there is one (checked
-//! against the description) and the terminal images it names, from the same directory.
+//! against the description) and the terminal images it names, from the same directory. With
+//! `--figures`, the directory's `ports.png` and the figures its `captions.txt` lists go into
+//! `documentation/` and onto the page (drive_study.docfigs draws them).
 //! `fmi-build describe [--fmi3] <ModelIdentifier>`: prints the modelDescription.xml it packages.
 
 use fmi_export::FmiVersion;
 
 fn usage() -> ! {
     eprintln!(
-        "usage: fmi-build package [--fmi3] [--icons <dir>] [--binary <platform>=<library>]... <ModelIdentifier> <shared object> <out.fmu>"
+        "usage: fmi-build package [--fmi3] [--icons <dir>] [--figures <dir>] [--binary <platform>=<library>]... <ModelIdentifier> <shared object> <out.fmu>"
     );
     eprintln!("       fmi-build describe [--fmi3] <ModelIdentifier>");
     std::process::exit(2);
@@ -28,6 +30,14 @@ fn main() {
         None => FmiVersion::Fmi2,
     };
     let icons = match args.iter().position(|a| a == "--icons") {
+        Some(i) if i + 1 < args.len() => {
+            args.remove(i);
+            Some(std::path::PathBuf::from(args.remove(i)))
+        }
+        Some(_) => usage(),
+        None => None,
+    };
+    let figures = match args.iter().position(|a| a == "--figures") {
         Some(i) if i + 1 < args.len() => {
             args.remove(i);
             Some(std::path::PathBuf::from(args.remove(i)))
@@ -79,6 +89,7 @@ fn main() {
             let graphics = fmi_build::package::Graphics {
                 icons: icons.as_deref(),
                 terminals_xml: terminals.as_deref(),
+                figures: figures.as_deref(),
             };
             let native = (fmi_build::platform::Platform::X86_64Linux, args[2].as_ref());
             let binaries: Vec<fmi_build::package::Binary> = std::iter::once(native)

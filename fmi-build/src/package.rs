@@ -25,6 +25,46 @@ pub fn model_description(version: FmiVersion, source_xml: &str) -> Result<String
 pub struct Graphics<'a> {
     pub icons: Option<&'a Path>,
     pub terminals_xml: Option<&'a str>,
+    /// The page's figures (drive_study.docfigs writes `target/docfigs/<Model>/`): `ports.png`
+    /// and the figures that `captions.txt` lists, one `file<TAB>caption` line each.
+    pub figures: Option<&'a Path>,
+}
+
+/// Archive entries: (path in the archive, contents).
+pub type Entries = Vec<(String, Vec<u8>)>;
+
+/// The figures of `dir` ([`Graphics::figures`]) as the page lists them, and their archive
+/// entries under `documentation/`.
+pub fn figure_entries(dir: Option<&Path>) -> Result<(crate::doc::Figures, Entries), String> {
+    let mut figures = crate::doc::Figures::default();
+    let mut entries = Vec::new();
+    let Some(dir) = dir else {
+        return Ok((figures, entries));
+    };
+    let read = |name: &str| {
+        let path = dir.join(name);
+        std::fs::read(&path).map_err(|e| format!("{}: {e}", path.display()))
+    };
+    let ports = dir.join("ports.png");
+    if ports.exists() {
+        entries.push(("documentation/ports.png".to_string(), read("ports.png")?));
+        figures.ports = true;
+    }
+    let captions = String::from_utf8(read("captions.txt")?)
+        .map_err(|_| format!("{}: not UTF-8", dir.join("captions.txt").display()))?;
+    for line in captions.lines().filter(|l| !l.trim().is_empty()) {
+        let (file, caption) = line
+            .split_once('\t')
+            .ok_or_else(|| format!("captions.txt: {line:?}: no tab between file and caption"))?;
+        if !file.ends_with(".png") || file.contains('/') || file == "ports.png" {
+            return Err(format!(
+                "captions.txt: {file:?}: a .png beside it, not ports.png"
+            ));
+        }
+        entries.push((format!("documentation/{file}"), read(file)?));
+        figures.list.push((file.to_string(), caption.to_string()));
+    }
+    Ok((figures, entries))
 }
 
 /// The archive entries `graphics` adds to `version`'s FMU: FMI 2.0 `model.png` (the icon);
@@ -108,7 +148,8 @@ pub fn package(
         let data = std::fs::read(path).map_err(|e| format!("{}: {e}", path.display()))?;
         libraries.push((platform.archive_path(version, &md.model_identifier), data));
     }
-    let html = crate::doc::index_html(version, &md, source_xml, doc_fragment, &platforms);
+    let (figures, figure_files) = figure_entries(graphics.figures)?;
+    let html = crate::doc::index_html(version, &md, source_xml, doc_fragment, &platforms, &figures);
     if let Some(dir) = out.parent() {
         std::fs::create_dir_all(dir).map_err(|e| format!("{}: {e}", dir.display()))?;
     }
@@ -126,6 +167,7 @@ pub fn package(
                 0o644,
             )))
             .chain(extra.iter().map(|(n, d)| (n.clone(), &d[..], 0o644)))
+            .chain(figure_files.iter().map(|(n, d)| (n.clone(), &d[..], 0o644)))
             .collect();
     for (name, data, mode) in entries {
         zip.start_file(name.clone(), opts.unix_permissions(mode))
@@ -174,6 +216,7 @@ mod tests {
         let g = Graphics {
             icons: Some(&dir),
             terminals_xml: Some(&xml),
+            ..Default::default()
         };
         let fmi2 = graphics_entries(FmiVersion::Fmi2, &md, &g).unwrap();
         assert_eq!(names(&fmi2), ["model.png"]);
@@ -198,6 +241,7 @@ mod tests {
         let no_dir = Graphics {
             icons: None,
             terminals_xml: Some(&xml),
+            ..Default::default()
         };
         assert!(graphics_entries(FmiVersion::Fmi3, &md, &no_dir)
             .unwrap_err()
@@ -211,6 +255,7 @@ mod tests {
         let g = Graphics {
             icons: Some(&dir),
             terminals_xml: Some(&drifted),
+            ..Default::default()
         };
         assert!(graphics_entries(FmiVersion::Fmi3, &md, &g)
             .unwrap_err()
@@ -227,6 +272,7 @@ mod tests {
         let g = Graphics {
             icons: Some(&dir),
             terminals_xml: Some(&xml),
+            ..Default::default()
         };
         let source = crate::source_xml("ThreePhaseSource");
         let out = dir.join("out.fmu");
@@ -307,6 +353,52 @@ mod tests {
             &out,
         );
         assert_eq!(e.unwrap_err(), "no binary to package");
+        std::fs::remove_dir_all(&dir).unwrap();
+    }
+
+    /// A figures directory: ports.png and the captioned figures in the page's order, each into
+    /// documentation/; a caption line without its tab, a figure that is not a .png beside it,
+    /// or a missing file is an error naming it.
+    #[test]
+    fn figures_are_read_from_their_captions() {
+        let dir = std::env::temp_dir().join(format!("fmi-build-figures-{}", std::process::id()));
+        std::fs::create_dir_all(&dir).unwrap();
+        for f in ["ports.png", "b.png", "a.png"] {
+            std::fs::write(dir.join(f), f.as_bytes()).unwrap();
+        }
+        std::fs::write(dir.join("captions.txt"), "b.png\tThe b.\na.png\tThe a.\n").unwrap();
+        let (figures, entries) = figure_entries(Some(&dir)).unwrap();
+        assert!(figures.ports);
+        assert_eq!(
+            figures.list,
+            [
+                ("b.png".to_string(), "The b.".to_string()),
+                ("a.png".into(), "The a.".into())
+            ]
+        );
+        let names: Vec<&str> = entries.iter().map(|(n, _)| n.as_str()).collect();
+        assert_eq!(
+            names,
+            [
+                "documentation/ports.png",
+                "documentation/b.png",
+                "documentation/a.png"
+            ]
+        );
+        assert_eq!(entries[1].1, b"b.png");
+        for (captions, needle) in [
+            ("b.png The b.\n", "no tab"),
+            ("../x.png\tX\n", "../x.png"),
+            ("c.png\tC\n", "c.png"),
+        ] {
+            std::fs::write(dir.join("captions.txt"), captions).unwrap();
+            let e = figure_entries(Some(&dir)).unwrap_err();
+            assert!(e.contains(needle), "{e}");
+        }
+        assert_eq!(
+            figure_entries(None).unwrap().0,
+            crate::doc::Figures::default()
+        );
         std::fs::remove_dir_all(&dir).unwrap();
     }
 }
