@@ -125,14 +125,14 @@ pub fn nearest_vector(y: C64, prev: u8) -> u8 {
     // Opposite states have exactly opposite vectors (V₆ = −V₁, V₅ = −V₂, V₃ = −V₄), so three
     // products give all six dots, bit for bit, taken in the order s = 1…6.
     let dot = |s: usize| y.re * VECTORS[s].re + y.im * VECTORS[s].im;
-    // Selects, not branches: which vector wins is as unpredictable as the noise it shapes.
+    // Selects, not branches (which vector wins is as unpredictable as the noise it shapes), in
+    // a tournament that keeps the left one unless the right is strictly larger: the first
+    // largest in the order s = 1…6, as a scan finds it, in three comparisons deep, not five
+    // (the loop's feedback waits on them every tick).
+    let pick = |l: (f64, u8), r: (f64, u8)| if r.0 > l.0 { r } else { l };
     let (d1, d2, d4) = (dot(1), dot(2), dot(4));
-    let (mut best, mut state) = (d1, 1u8);
-    for (d, s) in [(d2, 2), (-d4, 3), (d4, 4), (-d2, 5), (-d1, 6)] {
-        let better = d > best;
-        state = if better { s } else { state };
-        best = if better { d } else { best };
-    }
+    let first = pick(pick((d1, 1), (d2, 2)), pick((-d4, 3), (d4, 4)));
+    let (best, state) = pick(first, pick((-d2, 5), (-d1, 6)));
     let zero = 7 * u8::from((prev & 0b111).count_ones() >= 2);
     if best > 8.0 / 9.0 {
         state
