@@ -428,4 +428,67 @@ mod tests {
             assert_eq!(read_inputs(&mut r).unwrap(), inputs);
         }
     }
+
+    /// A designed NTF read back is the one written, zeros and poles included; corrupt zeros or
+    /// poles (an odd count of parts, a non-finite one) are refused naming them.
+    #[test]
+    fn an_ntf_round_trips_through_a_state() {
+        let ntf = Ntf {
+            b: vec![1.0, -1.5, 0.7],
+            a: vec![1.0, -0.5],
+            zeros: vec![C64::new(0.75, 0.37), C64::new(0.75, -0.37)],
+            poles: vec![C64::new(0.5, 0.0)],
+        };
+        let mut w = StateWriter::default();
+        write_ntf(&ntf, &mut w);
+        let bytes = w.into_bytes();
+        assert_eq!(read_ntf(&mut StateReader::new(&bytes)).unwrap(), ntf);
+        for parts in [vec![0.5], vec![0.5, f64::NAN]] {
+            let mut w = StateWriter::default();
+            w.f64s(&ntf.b);
+            w.f64s(&ntf.a);
+            w.f64s(&parts);
+            w.f64s(&[]);
+            let bytes = w.into_bytes();
+            let e = read_ntf(&mut StateReader::new(&bytes)).unwrap_err();
+            assert!(e.contains("zeros or poles"), "{e}");
+        }
+    }
+
+    /// A step is refused before it starts only if it runs more than the work bound, or, with
+    /// N = samples_per_step > 1, is not exactly N ticks from a tick.
+    #[test]
+    fn a_step_is_checked_against_the_clock() {
+        let clock = |next_tick| TickClock { fs: 1e5, next_tick };
+        // one value per step: any step, a tick or not
+        assert!(check_tick_step(clock(0), (0.0, 3.3e-5), 0.0, 1).is_ok());
+        assert!(check_tick_step(clock(3), (3.3e-5, 1e-6), 3.3e-5, 1).is_ok());
+        // blocks of 5: exactly 5 ticks from a tick, with the tolerance at either end
+        assert!(check_tick_step(clock(0), (0.0, 5e-5), 0.0, 5).is_ok());
+        assert!(check_tick_step(clock(10), (1e-4 + 1e-9, 5e-5), 1e-4, 5).is_ok());
+        for (elapsed, h, next) in [(0.0, 4e-5, 0), (0.0, 6e-5, 0), (0.5e-5, 5e-5, 1)] {
+            let e = check_tick_step(clock(next), (elapsed, h), elapsed, 5).unwrap_err();
+            assert!(
+                e.starts_with("samples_per_step = 5 needs a step of exactly 5 clock ticks"),
+                "{e}"
+            );
+        }
+        // the work bound: 2^30 ticks may run, more may not
+        let bound = MAX_TICKS_PER_STEP as f64 / 1e5;
+        assert!(check_tick_step(clock(0), (0.0, bound), 0.0, 1).is_ok());
+        let e = check_tick_step(clock(0), (0.0, 2.0 * bound), 0.0, 1).unwrap_err();
+        assert!(e.starts_with("communicationStepSize"), "{e}");
+        assert_eq!(MAX_TICKS_PER_STEP, 1_073_741_824);
+    }
+
+    /// Each accessor reads its own field: a Boolean set false reads false (and true, true).
+    #[test]
+    fn a_boolean_reads_as_set() {
+        let mut d = Design::default();
+        for x in [false, true, false] {
+            assert!(d.set_boolean(vr::FIR_BAND_ZERO, x));
+            assert_eq!(d.get_boolean(vr::FIR_BAND_ZERO), Some(x));
+        }
+        assert_eq!(d.get_integer(vr::NTF_DESIGN), Some(ntfdesign::DELSIG));
+    }
 }

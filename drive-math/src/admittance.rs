@@ -200,4 +200,95 @@ mod tests {
         };
         assert!(p.validate(names).unwrap_err().starts_with("Ls:"));
     }
+
+    /// Δ = 1 − Lm²/(Ls·Lr) on numbers where it is exact: Ls = 2, Lr = 8, Lm = 2 gives 3/4.
+    #[test]
+    fn leakage_is_one_minus_the_coupling_squared() {
+        let p = ElectricalParams {
+            ls: 2.0,
+            lr: 8.0,
+            lm: 2.0,
+            ..Default::default()
+        };
+        assert_eq!(p.leakage(), 0.75);
+    }
+
+    /// The bilinear transform at 2·fs = 1 of Y = 1/(s² + 3s + 2) and of (s + 5)/(s² + 3s + 2),
+    /// expanded by hand: den (1 − z⁻¹)² + 3(1 − z⁻²) + 2(1 + z⁻¹)² = 6 + 2z⁻¹ + 0z⁻², num
+    /// (1 + z⁻¹)² and (1 − z⁻²) + 5(1 + z⁻¹)² = 6 + 10z⁻¹ + 4z⁻², all over 6.
+    #[test]
+    fn bilinear_of_second_order_functions_by_hand() {
+        let den = vec![1.0, 3.0, 2.0];
+        let dt = bilinear(
+            &Rational {
+                num: vec![1.0],
+                den: den.clone(),
+            },
+            0.5,
+        );
+        let close = |a: &[f64], b: &[f64]| {
+            a.len() == b.len() && a.iter().zip(b).all(|(x, y)| (x - y).abs() < 1e-15)
+        };
+        assert!(close(&dt.den, &[1.0, 1.0 / 3.0, 0.0]), "{:?}", dt.den);
+        assert!(
+            close(&dt.num, &[1.0 / 6.0, 2.0 / 6.0, 1.0 / 6.0]),
+            "{:?}",
+            dt.num
+        );
+        let dt = bilinear(
+            &Rational {
+                num: vec![1.0, 5.0],
+                den,
+            },
+            0.5,
+        );
+        assert!(
+            close(&dt.num, &[1.0, 10.0 / 6.0, 4.0 / 6.0]),
+            "{:?}",
+            dt.num
+        );
+        // first order at fs = 1e3: 1/(R + L s) -> (1 + z⁻¹)/((R + Lk) + (R − Lk) z⁻¹), k = 2 fs
+        let (r, l, k) = (3.0, 0.01, 2e3);
+        let dt = bilinear(
+            &Rational {
+                num: vec![1.0],
+                den: vec![l, r],
+            },
+            1e3,
+        );
+        assert!(
+            close(&dt.den, &[1.0, (r - l * k) / (r + l * k)]),
+            "{:?}",
+            dt.den
+        );
+        assert!(
+            close(&dt.num, &[1.0 / (r + l * k), 1.0 / (r + l * k)]),
+            "{:?}",
+            dt.num
+        );
+    }
+
+    /// (s + 1)/(s² + 2s + 5) at ω = 2: (1 + 2j)/(1 + 4j) = (9 − 2j)/17.
+    #[test]
+    fn eval_s_is_the_ratio_of_the_polynomials_at_j_omega() {
+        let y = eval_s(
+            &Rational {
+                num: vec![1.0, 1.0],
+                den: vec![1.0, 2.0, 5.0],
+            },
+            2.0,
+        );
+        assert!(
+            (y.re - 9.0 / 17.0).abs() < 1e-15 && (y.im + 2.0 / 17.0).abs() < 1e-15,
+            "{y}"
+        );
+    }
+
+    #[test]
+    fn poly_mul_is_the_convolution() {
+        assert_eq!(poly_mul(&[1.0, 2.0], &[3.0, 1.0]), [3.0, 7.0, 2.0]);
+        assert_eq!(poly_mul(&[2.0], &[1.0, -1.0, 4.0]), [2.0, -2.0, 8.0]);
+        assert!(poly_mul(&[1.0, 2.0], &[]).is_empty());
+        assert!(poly_mul(&[], &[1.0]).is_empty());
+    }
 }
