@@ -443,3 +443,42 @@ fn block_steps_equal_one_tick_steps_bit_for_bit() {
         assert_eq!(block.get_real(&[vr::Y_PEAK]), fine.get_real(&[vr::Y_PEAK]));
     }
 }
+
+/// The switching rates of the period 000, 100, 000 (u = V₁/3): per leg, the transitions of the
+/// three legs / 3 per second; the recent one over the last round(fs/eval_frequency) = 2000
+/// ticks (all ticks while fewer have run), both counted here from the period itself; 0 before
+/// any time has passed. And eval_frequency must stay below fs/2.
+#[test]
+fn the_switching_rates_count_the_transitions_of_the_period() {
+    let lib = library();
+    let inst = vector(&lib, &[(vr::V_A_REF, 2.0 * V / 3.0)], &[]);
+    assert_eq!(inst.real(vr::SWITCHING_RATE), 0.0);
+    // leg a changes at every tick k ≥ 1 with k mod 3 ≠ 0
+    let changes = |from: u64, to: u64| (from.max(1)..to).filter(|k| k % 3 != 0).count() as f64;
+    for (steps, window_from) in [(300u64, 0u64), (1000, 1000)] {
+        let inst = vector(&lib, &[(vr::V_A_REF, 2.0 * V / 3.0)], &[]);
+        for k in 0..steps {
+            assert_eq!(inst.do_step(k as f64 * 3.0 / FS, 3.0 / FS), OK);
+        }
+        let ticks = 3 * steps;
+        let seconds = ticks as f64 / FS;
+        let rate = inst.real(vr::SWITCHING_RATE);
+        assert!(
+            (rate - changes(0, ticks) / 3.0 / seconds).abs() < 1e-9 * rate,
+            "{rate}"
+        );
+        let recent = inst.real(vr::SWITCHING_RATE_RECENT);
+        let span = (ticks - window_from) as f64 / FS;
+        let want = changes(window_from, ticks) / 3.0 / span;
+        assert!(
+            (recent - want).abs() < 1e-9 * want,
+            "{steps} steps: {recent} vs {want}"
+        );
+    }
+    let (inst, log) = lib.instantiate("vector", GUID, true);
+    let inst = inst.unwrap();
+    assert_eq!(inst.set_real(&[vr::EVAL_FREQUENCY], &[FS / 2.0]), OK);
+    assert_eq!((inst.setup(0.0), inst.enter_init()), (OK, OK));
+    assert_eq!(inst.exit_init(), ERROR);
+    assert!(logged(&log, ERROR, "eval_frequency: must be in [0, fs/2)"));
+}
