@@ -439,14 +439,18 @@ pub use test_environment::{time_scale, under_qemu, under_valgrind};
 /// per FMU, exporting both the FMI 2.0 and the FMI 3.0 functions with the package's feature
 /// `fmi-exports` (a plain `cargo build` of the package writes a library without them there).
 ///
-/// With `FMU_LIBRARY_FROM_TEST_BUILD=1` (scripts/mutants), the library that the test build
-/// itself just linked is preferred where there is one: `cargo test --release -p <crate>
-/// --features <crate>/fmi-exports` writes the crate's cdylib, with the exports, to
-/// `target/release/deps/` (it does not copy it up to `target/release/`), so a C-ABI test then
-/// loads the code under test — a mutant's — not the library build-fmus left there.
+/// With `FMU_LIBRARY_FROM_TEST_BUILD=<profile>` (scripts/mutants sets `mutation`), the library
+/// that the test build itself just linked is preferred where there is one: `cargo test
+/// --profile <profile> -p <crate> --features <crate>/fmi-exports` writes the crate's cdylib, with
+/// the exports, to `target/<profile>/deps/` (it does not copy it up), so a C-ABI test then loads
+/// the code under test — a mutant's — not the library build-fmus left in `target/release/`.
 pub fn release_library(crate_name: &str) -> PathBuf {
-    if std::env::var_os("FMU_LIBRARY_FROM_TEST_BUILD").is_some_and(|v| v == "1") {
-        let fresh = library_dir()
+    if let Some(profile) = std::env::var_os("FMU_LIBRARY_FROM_TEST_BUILD").filter(|v| !v.is_empty())
+    {
+        let fresh = Path::new(env!("CARGO_MANIFEST_DIR"))
+            .join("..")
+            .join("target")
+            .join(profile)
             .join("deps")
             .join(library_file_name(crate_name));
         if fresh.exists() {
