@@ -327,3 +327,6 @@ impl CoSimModel for PwmModulator {
         Ok(())
     }
 }
+
+#[cfg(test)]
+mod tests;

@@ -399,6 +399,19 @@ mod tests {
         assert!((c.position(tau1 + 1e-3) - (y1 + 4.0)).abs() <= 1e-12 * y1);
     }
 
+    /// A peak reached by adding up steps (30 000 × 10 µs at 5 kHz: y = 3000 within a few
+    /// 1e-9) is the peak itself, the whole number; a point 1e-4 half-periods off a peak (far
+    /// beyond the relative tolerance 1e-9) is not moved.
+    #[test]
+    fn a_boundary_within_rounding_of_a_peak_is_the_peak() {
+        let c = Carrier::new(5000.0, 0.0);
+        let tau = (0..30_000).fold(0.0, |t: f64, _| t + 1e-5);
+        assert_ne!(2.0 * 5000.0 * tau, 3000.0, "the sum is not exact");
+        assert_eq!(c.position(tau), 3000.0);
+        assert_eq!(c.position(0.3 + 1e-8), 2.0 * 5000.0 * (0.3 + 1e-8));
+        assert_eq!(c.position(-1e-300), 0.0);
+    }
+
     #[test]
     fn the_carrier_has_its_peak_where_the_phase_puts_it() {
         let c = Carrier::new(5000.0, 0.9);
@@ -406,6 +419,10 @@ mod tests {
         assert!((c.value(peak) - 1.0).abs() < 1e-12);
         assert!((c.value(peak + 1e-4) + 1.0).abs() < 1e-9);
         assert!((c.value(peak + 0.5e-4)).abs() < 1e-9);
+        // the rising half: from −1 at the valley through 0 a quarter-period later to −1/2
+        // an eighth of a period after the valley
+        assert!((c.value(peak + 1.5e-4)).abs() < 1e-9);
+        assert!((c.value(peak + 1.25e-4) + 0.5).abs() < 1e-9);
         assert!(Carrier::new(0.0, 0.0)
             .validate()
             .unwrap_err()

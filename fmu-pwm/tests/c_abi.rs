@@ -462,3 +462,167 @@ fn block_steps_equal_steps_of_h_over_n_bit_for_bit() {
         }
     }
 }
+
+/// No time has passed before the first step: switching_rate is 0 there, not 0/0.
+#[test]
+fn switching_rate_is_zero_before_the_first_step() {
+    let lib = library();
+    let inst = pwm(&lib, sampling::NATURAL, 0.0, 0.0, 100.0);
+    assert_eq!(inst.real(vr::SWITCHING_RATE), 0.0);
+    assert_eq!(inst.get_integer(&[vr::SWITCH_COUNT]).unwrap(), [0]);
+}
+
+/// With a start time of 1 s, the rate is the switch count over the time since the start
+/// (N·h), not over the master's clock.
+#[test]
+fn switching_rate_counts_time_from_the_start_time() {
+    let lib = library();
+    let t0 = 1.0;
+    let inst = pwm(&lib, sampling::NATURAL, 0.0, t0, 100.0);
+    let h = 0.37 / FC;
+    for k in 0..100 {
+        assert_eq!(inst.do_step(t0 + k as f64 * h, h), OK);
+    }
+    let switches = inst.get_integer(&[vr::SWITCH_COUNT]).unwrap()[0] as f64;
+    // 37 carrier periods, two switches each (within one of the count)
+    assert!((switches - 74.0).abs() <= 1.0, "{switches}");
+    let rate = inst.real(vr::SWITCHING_RATE);
+    assert!(
+        (rate - switches / (100.0 * h)).abs() <= 1e-9 * rate,
+        "{rate} vs {}",
+        switches / (100.0 * h)
+    );
+}
+
+/// The carrier's position y = 2·f_c·τ − φ/π (half-periods since its first peak) is resolved
+/// up to 2^50: a step that starts or ends at |y| ≥ 2^50 is refused, naming t − t_start; one
+/// that stays below runs, wherever the start time lies (φ = −π·y₀ puts the carrier at y₀ at
+/// t_start; a step of 1 ms spans 10 half-periods at 5 kHz).
+#[test]
+fn positions_from_two_to_the_fifty_half_periods_on_are_refused() {
+    let lib = library();
+    let max = (1u64 << 50) as f64;
+    let h = 1e-3;
+    let cases = [
+        (0.0, max - 10.0, ERROR, "ends at 2^50"),
+        (0.0, -max, ERROR, "starts at -2^50"),
+        (0.0, max - 11.0, OK, "ends at 2^50 - 1"),
+        (0.0, max - 1e7, OK, "2^50 - 1e7"),
+        (1000.0, max - 1e7, OK, "2^50 - 1e7, 1000 s after t = 0"),
+        (
+            0.0,
+            2.0f64.powi(29),
+            OK,
+            "2^29 half-periods from the first peak",
+        ),
+    ];
+    for (t_start, y0, status, what) in cases {
+        let (inst, log) = lib.instantiate("pwm", GUID, true);
+        let inst = inst.unwrap();
+        assert_eq!(inst.set_real(&[vr::CARRIER_PHASE], &[-PI * y0]), OK);
+        assert_eq!(inst.setup(t_start), OK);
+        assert_eq!(inst.enter_init(), OK);
+        assert_eq!(inst.exit_init(), OK);
+        assert_eq!(inst.do_step(t_start, h), status, "{what}");
+        if status == ERROR {
+            assert!(
+                log.lock().unwrap().iter().any(|e| e.status == ERROR
+                    && e.message.contains("t - t_start = 0.001 s is beyond the")),
+                "{what}"
+            );
+        }
+    }
+}
+
+/// A step may run at most 2^28 carrier half-periods (about a second of work): one of 2^28 + 2
+/// half-periods (f_c = 1e10 Hz) is refused before any work, naming communicationStepSize.
+#[test]
+fn a_step_of_more_than_two_to_the_twenty_eight_half_periods_is_refused() {
+    let lib = library();
+    let (inst, log) = lib.instantiate("pwm", GUID, true);
+    let inst = inst.unwrap();
+    let f = 1e10;
+    assert_eq!(inst.set_real(&[vr::CARRIER_FREQUENCY], &[f]), OK);
+    assert_eq!(inst.setup(0.25), OK);
+    assert_eq!(inst.enter_init(), OK);
+    assert_eq!(inst.exit_init(), OK);
+    let h = (2.0f64.powi(28) + 2.0) / (2.0 * f);
+    assert_eq!(inst.do_step(0.25, h), ERROR);
+    assert!(log.lock().unwrap().iter().any(|e| e.status == ERROR
+        && e.message.contains("spans 268435458 carrier half-periods")
+        && e.message.contains("communicationStepSize")));
+}
+
+/// The slow-step warning counts the half-periods of the step itself, from any start time:
+/// exactly 1e6 (f_c = 1e9 Hz, h = 0.5 ms) is not warned about, 1e6 + 2 is.
+#[test]
+fn the_slow_step_warning_starts_above_a_million_half_periods_of_the_step() {
+    let lib = library();
+    let (inst, log) = lib.instantiate("pwm", GUID, true);
+    let inst = inst.unwrap();
+    let (f, t0) = (1e9, 0.5);
+    assert_eq!(inst.set_real(&[vr::CARRIER_FREQUENCY], &[f]), OK);
+    assert_eq!(inst.setup(t0), OK);
+    assert_eq!(inst.enter_init(), OK);
+    assert_eq!(inst.exit_init(), OK);
+    assert_eq!(inst.do_step(t0, 1e-6), OK, "2000 half-periods");
+    assert_eq!(
+        inst.do_step(t0 + 1e-6, 5e-4),
+        OK,
+        "exactly 1e6 half-periods"
+    );
+    let t = t0 + 1e-6 + 5e-4;
+    assert_eq!(
+        inst.do_step(t, 5e-4 + 1e-9),
+        WARNING,
+        "1e6 + 2 half-periods"
+    );
+    assert_eq!(
+        log.lock()
+            .unwrap()
+            .iter()
+            .filter(|e| e.status == WARNING)
+            .count(),
+        1
+    );
+}
+
+/// |v_ref| = v_full_scale is the full-scale reference (duty 1 or 0), not overmodulation.
+#[test]
+fn a_reference_at_full_scale_is_not_overmodulation() {
+    let lib = library();
+    let h = 0.37 / FC;
+    for v in [V, -V] {
+        let (inst, log) = lib.instantiate("pwm", GUID, true);
+        let inst = inst.unwrap();
+        assert_eq!(inst.set_real(&[vr::V_REF], &[v]), OK);
+        inst.initialize();
+        for k in 0..20 {
+            assert_eq!(inst.do_step(k as f64 * h, h), OK, "v_ref = {v}");
+        }
+        assert_eq!(inst.get_boolean(&[vr::OVERMODULATION]).unwrap(), [false]);
+        assert!(log.lock().unwrap().iter().all(|e| e.status != WARNING));
+        // past the first carrier period the leg sits at the rail
+        assert_eq!(inst.real(vr::V_OUT_AVG), v);
+    }
+}
+
+/// An FMU state brings back the outputs of its moment before any step: v_out_avg and the
+/// sticky overmodulation flag as saved, not those of the steps taken since.
+#[test]
+fn fmu_state_restores_the_outputs_of_its_moment() {
+    let lib = library();
+    let inst = pwm(&lib, sampling::NATURAL, 0.0, 0.0, 100.0);
+    let h = 0.37 / FC;
+    assert_eq!(inst.do_step(0.0, h), OK);
+    let saved = inst.real(vr::V_OUT_AVG);
+    let s = inst.get_state().unwrap();
+    assert_eq!(inst.set_real(&[vr::V_REF], &[400.0]), OK);
+    assert_eq!(inst.do_step(h, h), WARNING);
+    assert_eq!(inst.get_boolean(&[vr::OVERMODULATION]).unwrap(), [true]);
+    assert_ne!(inst.real(vr::V_OUT_AVG), saved);
+    assert_eq!(inst.set_state(&s), OK);
+    assert_eq!(inst.real(vr::V_OUT_AVG).to_bits(), saved.to_bits());
+    assert_eq!(inst.get_boolean(&[vr::OVERMODULATION]).unwrap(), [false]);
+    inst.free_state(s);
+}
