@@ -412,6 +412,20 @@ mod tests {
         assert_eq!(c.position(-1e-300), 0.0);
     }
 
+    /// An interval that starts a rounding before the half-period the leg has entered counts
+    /// that overlap at the level in force. u = 0 is high on (4.5, 5.5) (the comparator:
+    /// u above the carrier 1 − 2s falling, −1 + 2s rising); [4.9995, 6) after [0, 5.0005):
+    /// high for 0.0005 + 0.5 of 1.0005.
+    #[test]
+    fn an_interval_reaching_back_into_the_last_half_period_counts_the_overlap() {
+        let mut leg = Leg::new(0.0, 0.0);
+        leg.run(Sampling::Natural, 0.0, 5.0005, 0.0);
+        assert!(leg.high);
+        let mean = leg.run(Sampling::Natural, 4.9995, 6.0, 0.0);
+        let expected = (2.0 * 0.5005 - 1.0005) / 1.0005;
+        assert!((mean - expected).abs() < 1e-12, "{mean} vs {expected}");
+    }
+
     #[test]
     fn the_carrier_has_its_peak_where_the_phase_puts_it() {
         let c = Carrier::new(5000.0, 0.9);
