@@ -220,6 +220,65 @@ mod tests {
         assert_eq!(e(|p| p.lm = 0.46), "Lm"); // Lm² ≥ Ls·Lr
     }
 
+    /// speed_at_slip is slip's inverse, and at slip 0.2 on 50 Hz a 4-pole machine turns at
+    /// 0.8 of its synchronous 50π rad/s.
+    #[test]
+    fn speed_at_slip_inverts_slip() {
+        let pi = std::f64::consts::PI;
+        assert!((speed_at_slip(4, 0.2, 50.0) - 40.0 * pi).abs() < 1e-12);
+        assert!((speed_at_slip(2, 0.0, 50.0) - 100.0 * pi).abs() < 1e-12);
+        assert!((speed_at_slip(6, 1.0, 50.0)).abs() < 1e-12);
+        for poles in [2, 4, 6] {
+            for sigma in [-0.3, 0.0, 0.043, 0.2, 1.0, 1.7] {
+                for f in [17.0, 50.0] {
+                    let w = speed_at_slip(poles, sigma, f);
+                    assert!(
+                        (slip(poles, w, f) - sigma).abs() < 1e-14,
+                        "{poles} {sigma} {f}"
+                    );
+                }
+            }
+        }
+    }
+
+    /// Eq. (1)'s torque of the steady currents, at any instant, is the torque of the steady
+    /// operating point (the equivalent circuit's closed form: load + B·w_m), motoring and
+    /// generating.
+    #[test]
+    fn electromagnetic_torque_of_the_steady_currents_is_the_operating_points() {
+        let p = MotorParams::default();
+        let w = 2.0 * std::f64::consts::PI * 50.0;
+        for load in [0.0, 1.366, 5.08, -30.0] {
+            let op = steady::nonlinear_steady_state(&p, 192.0, 50.0, load).unwrap();
+            let curve = steady::TorqueCurve::new(&p, 192.0, 50.0).torque(op.slip);
+            assert!((curve - (load + p.b * op.w_m)).abs() < 1e-9 * curve.abs().max(1.0));
+            for tau in [0.0, 1.234e-3, 7.5e-3] {
+                let x = op.state_at(tau, w);
+                let t = electromagnetic_torque(p.poles, p.elec.lm, [x[0], x[1]], [x[2], x[3]]);
+                assert!(
+                    (t - curve).abs() < 1e-9 * curve.abs().max(1.0),
+                    "load {load} τ {tau}: {t} vs {curve}"
+                );
+            }
+        }
+    }
+
+    /// P = 2 is the smallest machine; 0 and odd counts are not machines.
+    #[test]
+    fn two_poles_is_the_smallest_valid_machine() {
+        let with = |poles| {
+            MotorParams {
+                poles,
+                ..MotorParams::default()
+            }
+            .validate()
+        };
+        assert_eq!(with(2), Ok(()));
+        for poles in [0, 1, 3, -2] {
+            assert!(with(poles).unwrap_err().starts_with("P: "), "{poles}");
+        }
+    }
+
     #[test]
     fn slip_formula() {
         assert!((slip(4, 50.0 * std::f64::consts::PI, 50.0)).abs() < 1e-15);
