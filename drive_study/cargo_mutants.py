@@ -1,0 +1,70 @@
+"""Per-crate scores of cargo-mutants runs (scripts/mutants): reads each
+`target/mutants/<crate>/mutants.out/` and prints one Markdown row per crate — mutants, caught,
+missed, timeout, unviable, the share caught of the viable mutants that finished (caught and
+missed; a timeout is counted apart) and the build-and-test time the run spent.
+
+A run continued with `scripts/mutants --resume` (cargo-mutants --iterate) keeps the mutants
+caught before in `previously_caught.txt` and tests only the rest again, so the counts here are
+those of the whole run, earlier parts included.
+
+    .venv/bin/python -m drive_study.cargo_mutants [target/mutants]
+"""
+import json
+import pathlib
+import sys
+
+HEAD = "| crate | mutants | caught | missed | timeout | unviable | caught / (caught + missed) | build + test time |"
+RULE = "|---|---:|---:|---:|---:|---:|---:|---:|"
+
+
+def _lines(path):
+    return [x for x in path.read_text(encoding="utf-8").splitlines() if x.strip()] if path.exists() else []
+
+
+def scores(out):
+    """{caught, missed, timeout, unviable, mutants, seconds} of one mutants.out directory."""
+    out = pathlib.Path(out)
+    caught = set(_lines(out / "caught.txt")) | set(_lines(out / "previously_caught.txt"))
+    missed = set(_lines(out / "missed.txt")) - caught
+    timeout = set(_lines(out / "timeout.txt")) - caught
+    unviable = set(_lines(out / "unviable.txt"))
+    seconds = 0.0
+    outcomes = out / "outcomes.json"
+    if outcomes.exists():
+        for o in json.loads(outcomes.read_text(encoding="utf-8"))["outcomes"]:
+            if o.get("scenario") != "Baseline":
+                seconds += sum(p.get("duration", 0.0) for p in o.get("phase_results", []))
+    s = {"caught": len(caught), "missed": len(missed), "timeout": len(timeout), "unviable": len(unviable)}
+    s["mutants"] = sum(s.values())
+    s["seconds"] = seconds
+    return s
+
+
+def share(s):
+    """caught / (caught + missed), in percent (None without any)."""
+    n = s["caught"] + s["missed"]
+    return 100.0 * s["caught"] / n if n else None
+
+
+def row(crate, s):
+    p = share(s)
+    return (f"| {crate} | {s['mutants']} | {s['caught']} | {s['missed']} | {s['timeout']} | {s['unviable']} | "
+            f"{'—' if p is None else f'{p:.1f} %'} | {s['seconds'] / 60.0:.0f} min |")
+
+
+def table(root):
+    """The Markdown table of every crate under `root` (target/mutants) with a mutants.out."""
+    rows = [HEAD, RULE]
+    for d in sorted(pathlib.Path(root).iterdir()):
+        if (d / "mutants.out").is_dir():
+            rows.append(row(d.name, scores(d / "mutants.out")))
+    return "\n".join(rows)
+
+
+def main(argv=None):
+    argv = sys.argv[1:] if argv is None else argv
+    print(table(argv[0] if argv else "target/mutants"))
+
+
+if __name__ == "__main__":
+    main()
