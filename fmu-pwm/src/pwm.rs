@@ -426,6 +426,35 @@ mod tests {
         assert!((mean - expected).abs() < 1e-12, "{mean} vs {expected}");
     }
 
+    /// Entering and leaving saturation is an edge at the peak or valley, counted like any
+    /// other. u = 0 switches once per half-period (rising at s = 1/2 of a falling half,
+    /// falling at 1/2 of a rising one); u = 1 from y = 10 (a peak, the leg low) goes high there
+    /// and stays; u = −1 from the peak at 14 goes low there and stays; u = 0 again from 18
+    /// switches in each half-period as before.
+    #[test]
+    fn saturation_edges_at_peaks_are_counted() {
+        let mut leg = Leg::new(0.0, 0.0);
+        assert_eq!(leg.run(Sampling::Natural, 0.0, 10.0, 0.0), 0.0);
+        assert_eq!((leg.switches, leg.high), (10, false));
+        assert_eq!(leg.run(Sampling::Natural, 10.0, 14.0, 1.0), 1.0);
+        assert_eq!((leg.switches, leg.high), (11, true));
+        assert_eq!(leg.run(Sampling::Natural, 14.0, 18.0, -1.0), -1.0);
+        assert_eq!((leg.switches, leg.high), (12, false));
+        assert_eq!(leg.run(Sampling::Natural, 18.0, 20.0, 0.0), 0.0);
+        assert_eq!(leg.switches, 14);
+    }
+
+    /// An empty interval has no mean: it reports the level in force.
+    #[test]
+    fn an_empty_interval_reports_the_level_in_force() {
+        let mut leg = Leg::new(0.0, 0.0);
+        leg.run(Sampling::Natural, 0.0, 0.75, 0.0);
+        assert!(leg.high);
+        assert_eq!(leg.run(Sampling::Natural, 0.75, 0.75, 0.0), 1.0);
+        leg.run(Sampling::Natural, 0.75, 1.75, 0.0);
+        assert_eq!(leg.run(Sampling::Natural, 1.75, 1.75, 0.0), -1.0);
+    }
+
     #[test]
     fn the_carrier_has_its_peak_where_the_phase_puts_it() {
         let c = Carrier::new(5000.0, 0.9);
