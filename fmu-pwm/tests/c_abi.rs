@@ -608,21 +608,27 @@ fn a_reference_at_full_scale_is_not_overmodulation() {
 }
 
 /// An FMU state brings back the outputs of its moment before any step: v_out_avg and the
-/// sticky overmodulation flag as saved, not those of the steps taken since.
+/// sticky overmodulation flag as saved (set and clear), not those of the steps taken since.
 #[test]
 fn fmu_state_restores_the_outputs_of_its_moment() {
     let lib = library();
     let inst = pwm(&lib, sampling::NATURAL, 0.0, 0.0, 100.0);
     let h = 0.37 / FC;
     assert_eq!(inst.do_step(0.0, h), OK);
-    let saved = inst.real(vr::V_OUT_AVG);
-    let s = inst.get_state().unwrap();
+    let before = inst.real(vr::V_OUT_AVG);
+    let s_before = inst.get_state().unwrap();
     assert_eq!(inst.set_real(&[vr::V_REF], &[400.0]), OK);
     assert_eq!(inst.do_step(h, h), WARNING);
     assert_eq!(inst.get_boolean(&[vr::OVERMODULATION]).unwrap(), [true]);
-    assert_ne!(inst.real(vr::V_OUT_AVG), saved);
-    assert_eq!(inst.set_state(&s), OK);
-    assert_eq!(inst.real(vr::V_OUT_AVG).to_bits(), saved.to_bits());
+    let after = inst.real(vr::V_OUT_AVG);
+    assert_ne!(after, before);
+    let s_after = inst.get_state().unwrap();
+    assert_eq!(inst.set_state(&s_before), OK);
+    assert_eq!(inst.real(vr::V_OUT_AVG).to_bits(), before.to_bits());
     assert_eq!(inst.get_boolean(&[vr::OVERMODULATION]).unwrap(), [false]);
-    inst.free_state(s);
+    assert_eq!(inst.set_state(&s_after), OK);
+    assert_eq!(inst.real(vr::V_OUT_AVG).to_bits(), after.to_bits());
+    assert_eq!(inst.get_boolean(&[vr::OVERMODULATION]).unwrap(), [true]);
+    inst.free_state(s_before);
+    inst.free_state(s_after);
 }
