@@ -375,3 +375,121 @@ fn bad_zero_sequence_and_rail_are_refused_naming_them() {
         ));
     }
 }
+
+/// FMI 3.0 block ports: after initialization the blocks hold the first step's samples at
+/// t_start + j·sample_period, after each step [t, t + h) the next step's at t + h + j·h/N
+/// (element 0 the scalars'), all on the closed form with the zero sequence in force; the
+/// first step must be N·sample_period long — wherever t_start lies, within the master's
+/// rounding of it — and later steps may be any length. zero_sequence reads back as set.
+#[test]
+fn block_ports_hold_the_closed_form_at_each_sample_instant() {
+    use fmi_import::fmi3::Library as Library3;
+    use fmu_source::md::{zerosequence, INSTANTIATION_TOKEN};
+    let lib = Library3::load(&fmi_import::release_library("fmu_source")).unwrap();
+    let (amplitude, frequency, phase, rail) = (350.0, 50.0, 0.3, 320.0);
+    let (n, period, t0) = (4usize, 1e-4, 1000.0);
+    for code in [zerosequence::NONE, zerosequence::MIN_MAX] {
+        let start = || {
+            let (inst, log) = lib.instantiate("src", INSTANTIATION_TOKEN, true);
+            let inst = inst.unwrap();
+            assert_eq!(inst.enter_configuration_mode(), OK);
+            assert_eq!(inst.set_uint64(&[vr::SAMPLES_PER_STEP], &[n as u64]), OK);
+            assert_eq!(inst.exit_configuration_mode(), OK);
+            assert_eq!(
+                inst.set_real(
+                    &[
+                        vr::AMPLITUDE,
+                        vr::FREQUENCY,
+                        vr::PHASE,
+                        vr::SAMPLE_PERIOD,
+                        vr::V_FULL_SCALE
+                    ],
+                    &[amplitude, frequency, phase, period, rail]
+                ),
+                OK
+            );
+            assert_eq!(inst.set_integer(&[vr::ZERO_SEQUENCE], &[code]), OK);
+            assert_eq!(inst.setup(t0), OK);
+            assert_eq!(inst.enter_init(), OK);
+            assert_eq!(inst.exit_init(), OK);
+            assert_eq!(inst.get_integer(&[vr::ZERO_SEQUENCE]).unwrap(), [code]);
+            (inst, log)
+        };
+        let expected = |tau: f64| {
+            let v = closed_form(amplitude, frequency, phase, 0.0, tau);
+            let p = [v[0], v[1], v[2]];
+            let hi = p.iter().cloned().fold(f64::MIN, f64::max);
+            let lo = p.iter().cloned().fold(f64::MAX, f64::min);
+            let v0 = if code == zerosequence::MIN_MAX {
+                -(hi + lo) / 2.0
+            } else {
+                0.0
+            };
+            [p[0] + v0, p[1] + v0, p[2] + v0]
+        };
+        let check = |inst: &fmi_import::fmi3::Instance, tau0: f64, dt: f64, what: &str| {
+            let blocks = [vr::V_A_BLOCK, vr::V_B_BLOCK, vr::V_C_BLOCK];
+            let got: Vec<Vec<f64>> = blocks
+                .iter()
+                .map(|b| inst.get_float64s(&[*b], n).unwrap())
+                .collect();
+            let reference = inst.get_float64s(&[vr::V_REF_BLOCK], n).unwrap();
+            for j in 0..n {
+                let e = expected(tau0 + j as f64 * dt);
+                for k in 0..3 {
+                    assert!(
+                        (got[k][j] - e[k]).abs() <= 1e-9 * amplitude,
+                        "{what}, zero_sequence {code}, phase {k}, sample {j}: {} vs {}",
+                        got[k][j],
+                        e[k]
+                    );
+                }
+                assert_eq!(
+                    reference[j].to_bits(),
+                    got[0][j].to_bits(),
+                    "v_ref_block is v_a's"
+                );
+            }
+        };
+        let (inst, _) = start();
+        check(&inst, 0.0, period, "after initialization");
+        // the master's t_start + rounding: still the first step
+        let t = t0 + 1e-7;
+        assert_eq!(inst.do_step(t, n as f64 * period), OK);
+        // (the voltages follow the master's clock: τ = t + h − t_start)
+        check(
+            &inst,
+            t - t0 + n as f64 * period,
+            period,
+            "after the first step",
+        );
+        let h = 8e-4;
+        assert_eq!(
+            inst.do_step(t + n as f64 * period, h),
+            OK,
+            "a later step of any length"
+        );
+        check(
+            &inst,
+            t - t0 + n as f64 * period + h,
+            h / n as f64,
+            "after the second step",
+        );
+        // a first step of another length is refused, naming both — also one off by a
+        // millionth (the tolerance is 1e-9 of a sample period); one off by a rounding is not
+        for (h, status) in [
+            (5e-4, ERROR),
+            (n as f64 * period * (1.0 + 1e-6), ERROR),
+            (n as f64 * period * (1.0 + 1e-12), OK),
+        ] {
+            let (inst, log) = start();
+            assert_eq!(inst.do_step(t0 + 1e-7, h), status, "first step {h} s");
+            assert_eq!(
+                log.lock().unwrap().iter().any(|e| e.status == ERROR
+                    && e.message
+                        .contains("the first step must be samples_per_step * sample_period")),
+                status == ERROR
+            );
+        }
+    }
+}
