@@ -4,7 +4,8 @@ missed, timeout, unviable, the share caught of the viable mutants that finished 
 missed; a timeout is counted apart) and the build-and-test time the run spent.
 
 A run continued with `scripts/mutants --resume` (cargo-mutants --iterate) keeps the mutants
-caught before in `previously_caught.txt` and tests only the rest again, so the counts here are
+caught before in `previously_caught.txt` (the unviable ones among them too, which the script
+keeps apart in `previously_unviable.txt`) and tests only the rest again, so the counts here are
 those of the whole run, earlier parts included.
 
     .venv/bin/python -m drive_study.cargo_mutants [target/mutants]
@@ -24,10 +25,10 @@ def _lines(path):
 def scores(out):
     """{caught, missed, timeout, unviable, mutants, seconds} of one mutants.out directory."""
     out = pathlib.Path(out)
-    caught = set(_lines(out / "caught.txt")) | set(_lines(out / "previously_caught.txt"))
+    unviable = set(_lines(out / "unviable.txt")) | set(_lines(out / "previously_unviable.txt"))
+    caught = (set(_lines(out / "caught.txt")) | set(_lines(out / "previously_caught.txt"))) - unviable
     missed = set(_lines(out / "missed.txt")) - caught
     timeout = set(_lines(out / "timeout.txt")) - caught
-    unviable = set(_lines(out / "unviable.txt"))
     seconds = 0.0
     outcomes = out / "outcomes.json"
     if outcomes.exists():

@@ -31,3 +31,9 @@ def test_a_mutant_caught_on_a_retry_is_no_longer_missed(tmp_path):
     s = cargo_mutants.scores(out)
     assert (s["caught"], s["missed"], s["mutants"]) == (2, 1, 3)
     assert cargo_mutants.share({"caught": 0, "missed": 0}) is None
+
+
+def test_unviable_mutants_filed_with_the_caught_by_a_resume_stay_unviable(tmp_path):
+    out = _out(tmp_path, previously_caught=["a", "u"], previously_unviable=["u"], caught=["b"])
+    s = cargo_mutants.scores(out)
+    assert (s["caught"], s["unviable"], s["mutants"]) == (2, 1, 3)
