@@ -493,3 +493,122 @@ fn block_ports_hold_the_closed_form_at_each_sample_instant() {
         }
     }
 }
+
+/// dv/dt of each phase (v_ref's is v_a's) at the last communication point, from any start
+/// time: −A·2πf·sin(2πfτ + φ − k·2π/3) on the plain supply; with the min-max zero sequence
+/// the derivative of v + v0, v0 = −(max + min)/2 (the phases at the top and the bottom then).
+#[test]
+fn output_derivatives_are_the_closed_form_slopes() {
+    use fmu_source::md::zerosequence;
+    let lib = library();
+    let (amplitude, frequency, phase, t0) = (300.0, 50.0, 0.3, 0.25);
+    let out = [vr::V_A, vr::V_B, vr::V_C, vr::V_REF];
+    for code in [zerosequence::NONE, zerosequence::MIN_MAX] {
+        let inst = with_parameters(&lib, [amplitude, frequency, phase, 0.0], t0);
+        assert_eq!(inst.set_integer(&[vr::ZERO_SEQUENCE], &[code]), OK);
+        assert_eq!(inst.exit_init(), OK);
+        let h = 1.37e-3;
+        for k in 0..10 {
+            assert_eq!(inst.do_step(t0 + k as f64 * h, h), OK);
+            let tau = (k + 1) as f64 * h;
+            let w = 2.0 * PI * frequency;
+            let angle = |p: f64| w * tau + phase - p * 2.0 * PI / 3.0;
+            let v: Vec<f64> = (0..3).map(|p| amplitude * angle(p as f64).cos()).collect();
+            let mut d: Vec<f64> = (0..3)
+                .map(|p| -amplitude * w * angle(p as f64).sin())
+                .collect();
+            if code == zerosequence::MIN_MAX {
+                let top = (0..3).max_by(|&a, &b| v[a].total_cmp(&v[b])).unwrap();
+                let bottom = (0..3).min_by(|&a, &b| v[a].total_cmp(&v[b])).unwrap();
+                let d0 = -(d[top] + d[bottom]) / 2.0;
+                d.iter_mut().for_each(|x| *x += d0);
+            }
+            let mut got = [0.0; 4];
+            let f = inst.f();
+            // SAFETY: four value references, orders and results.
+            let status = unsafe {
+                (f.get_real_output_derivatives)(
+                    inst.c,
+                    out.as_ptr(),
+                    4,
+                    [1; 4].as_ptr(),
+                    got.as_mut_ptr(),
+                )
+            };
+            assert_eq!(status, OK);
+            for p in 0..4 {
+                let e = d[p % 3];
+                assert!(
+                    (got[p] - e).abs() <= 1e-9 * amplitude * w,
+                    "zero_sequence {code}, step {k}, output {p}: {} vs {e}",
+                    got[p]
+                );
+            }
+        }
+    }
+}
+
+/// With block ports of N > 1 samples the first step's samples need sample_period > 0; with
+/// N = 1 it is unused and any value (0 too) is accepted.
+#[test]
+fn sample_period_must_be_positive_only_with_blocks() {
+    use fmi_import::fmi3::Library as Library3;
+    use fmu_source::md::INSTANTIATION_TOKEN;
+    let lib = Library3::load(&fmi_import::release_library("fmu_source")).unwrap();
+    for (n, period, status) in [(4u64, 0.0, ERROR), (4, 1e-4, OK), (1, 0.0, OK)] {
+        let (inst, log) = lib.instantiate("src", INSTANTIATION_TOKEN, true);
+        let inst = inst.unwrap();
+        assert_eq!(inst.enter_configuration_mode(), OK);
+        assert_eq!(inst.set_uint64(&[vr::SAMPLES_PER_STEP], &[n]), OK);
+        assert_eq!(inst.exit_configuration_mode(), OK);
+        assert_eq!(inst.set_real(&[vr::SAMPLE_PERIOD], &[period]), OK);
+        assert_eq!(inst.setup(0.0), OK);
+        assert_eq!(inst.enter_init(), OK);
+        assert_eq!(inst.exit_init(), status, "N {n}, sample_period {period}");
+        assert_eq!(
+            log.lock().unwrap().iter().any(|e| e.status == ERROR
+                && e.message.contains(
+                    "sample_period: must be finite and > 0 with samples_per_step = 4 > 1"
+                )),
+            status == ERROR
+        );
+    }
+}
+
+/// Model Exchange: the voltages follow the time the importer's solver sets (τ = t − t_start).
+#[test]
+fn model_exchange_voltages_follow_the_time_set() {
+    use fmi_import::fmi3::Library as Library3;
+    use fmu_source::md::INSTANTIATION_TOKEN;
+    let lib = Library3::load(&fmi_import::release_library("fmu_source")).unwrap();
+    let (amplitude, frequency, phase, t0) = (300.0, 50.0, 0.3, 0.25);
+    let (inst, _) = lib.instantiate_model_exchange("src", INSTANTIATION_TOKEN, false);
+    let inst = inst.unwrap();
+    assert_eq!(
+        inst.set_real(
+            &[vr::AMPLITUDE, vr::FREQUENCY, vr::PHASE, vr::RAMP_TIME],
+            &[amplitude, frequency, phase, 0.0]
+        ),
+        OK
+    );
+    assert_eq!(inst.setup(t0), OK);
+    assert_eq!(inst.enter_init(), OK);
+    assert_eq!(inst.exit_init(), OK);
+    let f = inst.f();
+    // SAFETY: a live instance in event mode.
+    assert_eq!(unsafe { (f.enter_continuous_time_mode)(inst.c) }, OK);
+    for tau in [1e-4, 3.3e-3, 0.0123] {
+        // SAFETY: a live instance in continuous-time mode.
+        assert_eq!(unsafe { (f.set_time)(inst.c, t0 + tau) }, OK);
+        let e = closed_form(amplitude, frequency, phase, 0.0, tau);
+        let got = inst.get_real(&OUTPUTS).unwrap();
+        for k in 0..4 {
+            assert!(
+                (got[k] - e[k]).abs() <= 1e-9 * amplitude,
+                "τ {tau}, output {k}: {} vs {}",
+                got[k],
+                e[k]
+            );
+        }
+    }
+}
