@@ -575,7 +575,8 @@ fn sample_period_must_be_positive_only_with_blocks() {
     }
 }
 
-/// Model Exchange: the voltages follow the time the importer's solver sets (τ = t − t_start).
+/// Model Exchange: the voltages follow the time the importer's solver sets (τ = t − t_start),
+/// without a soft start also before t_start (a solver may look there): the plain sinusoid.
 #[test]
 fn model_exchange_voltages_follow_the_time_set() {
     use fmi_import::fmi3::Library as Library3;
@@ -597,7 +598,7 @@ fn model_exchange_voltages_follow_the_time_set() {
     let f = inst.f();
     // SAFETY: a live instance in event mode.
     assert_eq!(unsafe { (f.enter_continuous_time_mode)(inst.c) }, OK);
-    for tau in [1e-4, 3.3e-3, 0.0123] {
+    for tau in [1e-4, 3.3e-3, 0.0123, -2e-3] {
         // SAFETY: a live instance in continuous-time mode.
         assert_eq!(unsafe { (f.set_time)(inst.c, t0 + tau) }, OK);
         let e = closed_form(amplitude, frequency, phase, 0.0, tau);
