@@ -599,6 +599,103 @@ mod tests {
         }
     }
 
+    /// A step of another length than the last uses its own exponential (ZOH and ramp): the
+    /// same state as a fresh motor taking that step from the same currents.
+    #[test]
+    fn each_step_uses_the_exponential_of_its_own_length() {
+        let p = MotorParams::default();
+        let (v, dv) = ([10.0, 20.0, -30.0], [3e4, -1e5, 7e4]);
+        let start = [[0.5, -0.2], [1.0, 0.3], [-1.5, 0.1]];
+        for ramp in [false, true] {
+            let step = |m: &mut LinearizedMotor, h: f64| {
+                if ramp {
+                    m.step_ramp(v, dv, h)
+                } else {
+                    m.step(v, h)
+                }
+            };
+            let mut a = LinearizedMotor::new(&p, 0.2);
+            a.set_state(start);
+            step(&mut a, 1e-5);
+            let s = a.state();
+            let oa = step(&mut a, 2e-5);
+            let mut b = LinearizedMotor::new(&p, 0.2);
+            b.set_state(s);
+            assert_eq!(step(&mut b, 2e-5), oa, "ramp {ramp}");
+            assert_eq!(a.state(), b.state(), "ramp {ramp}");
+        }
+    }
+
+    /// A step of no length (0, negative, NaN) changes nothing and reports the currents as
+    /// they are, as the step's average too.
+    #[test]
+    fn a_step_of_no_length_changes_nothing() {
+        let p = MotorParams::default();
+        let mut m = LinearizedMotor::new(&p, 0.2);
+        m.set_state([[0.5, -0.2], [1.0, 0.3], [-1.5, 0.1]]);
+        let (s, i) = (m.state(), m.stator_currents());
+        for h in [0.0, -1e-5, f64::NAN] {
+            let plain = m.step([10.0, 20.0, -30.0], h);
+            let ramp = m.step_ramp([10.0, 20.0, -30.0], [1e4, 0.0, -1e4], h);
+            for o in [plain, ramp] {
+                assert_eq!((o.i_abc, o.i_abc_avg), (i, i), "h {h}");
+            }
+            assert_eq!(m.state(), s);
+        }
+    }
+
+    /// step_each is n steps of step, bit for bit: each step's output and the states after it.
+    #[test]
+    fn step_each_is_n_single_steps() {
+        let p = MotorParams::default();
+        let v = |j: usize| {
+            let t = j as f64 * 1e-4;
+            [
+                300.0 * (314.0 * t).cos(),
+                -150.0 + 0.1 * j as f64,
+                20.0 * (j % 3) as f64,
+            ]
+        };
+        let mut a = LinearizedMotor::new(&p, 0.2);
+        let mut seen = Vec::new();
+        a.step_each(50, 1e-4, v, |j, o, x| seen.push((j, o, *x)));
+        let mut b = LinearizedMotor::new(&p, 0.2);
+        for (j, o, x) in seen {
+            assert_eq!(b.step(v(j), 1e-4), o, "step {j}");
+            assert_eq!(b.state(), x, "step {j}");
+        }
+        assert_eq!(a.state(), b.state());
+    }
+
+    /// The ramp's rotor currents too are the limit of midpoint-held sub-steps.
+    #[test]
+    fn a_ramp_moves_the_rotor_currents_as_sub_steps_do() {
+        let p = MotorParams::default();
+        let (v, dv, h) = ([120.0, -40.0, -80.0], [3e4, -1e5, 7e4], 1e-3);
+        let start = [[0.5, -0.2], [1.0, 0.3], [-1.5, 0.1]];
+        let mut exact = LinearizedMotor::new(&p, 0.2);
+        exact.set_state(start);
+        exact.step_ramp(v, dv, h);
+        let mut m = LinearizedMotor::new(&p, 0.2);
+        m.set_state(start);
+        let n = 2000;
+        let dt = h / n as f64;
+        for j in 0..n {
+            let tau = (j as f64 + 0.5) * dt;
+            m.step(std::array::from_fn(|k| v[k] + dv[k] * tau), dt);
+        }
+        for (ph, (e, s)) in exact.state().iter().zip(m.state()).enumerate() {
+            for k in 0..2 {
+                assert!(
+                    (e[k] - s[k]).abs() < 1e-6 * e[k].abs().max(1.0),
+                    "phase {ph}, state {k}: {} vs {}",
+                    e[k],
+                    s[k]
+                );
+            }
+        }
+    }
+
     #[test]
     fn cache_follows_h_and_state_roundtrips() {
         let p = MotorParams::default();
