@@ -137,6 +137,34 @@ impl Waveform {
 mod tests {
     use super::*;
 
+    /// Far from the start the angle keeps its precision: at 1 Hz and τ = 12 345 678.25 s
+    /// (n = f·τ exact, a quarter revolution past a whole one) phase a is at π/2 to the last
+    /// bits, the others at π/2 ∓ 2π/3 — not within the 3e-8 rad of an angle of 7.8e7 rad.
+    #[test]
+    fn whole_revolutions_are_dropped_before_the_angle_is_scaled() {
+        let w = Waveform {
+            amplitude: 300.0,
+            frequency: 1.0,
+            phase: 0.0,
+            ramp_time: 0.0,
+        };
+        let v = w.voltages(12_345_678.25);
+        let pi = std::f64::consts::PI;
+        let expected = [
+            0.0,
+            300.0 * (pi / 2.0 - 2.0 * pi / 3.0).cos(),
+            300.0 * (pi / 2.0 - 4.0 * pi / 3.0).cos(),
+        ];
+        for k in 0..3 {
+            assert!(
+                (v[k] - expected[k]).abs() < 1e-12 * 300.0,
+                "phase {k}: {} vs {}",
+                v[k],
+                expected[k]
+            );
+        }
+    }
+
     #[test]
     fn voltage_derivatives_equal_differences_of_the_voltages() {
         // within the ramp, after it, and from the ramp's end on (one-sided there)
