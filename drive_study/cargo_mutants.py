@@ -54,10 +54,11 @@ def row(crate, s):
 
 
 def table(root):
-    """The Markdown table of every crate under `root` (target/mutants) with a mutants.out."""
+    """The Markdown table of every crate under `root` (target/mutants) with a mutants.out (not
+    CI's sample, `ci-sample`)."""
     rows = [HEAD, RULE]
     for d in sorted(pathlib.Path(root).iterdir()):
-        if (d / "mutants.out").is_dir():
+        if (d / "mutants.out").is_dir() and d.name != "ci-sample":
             rows.append(row(d.name, scores(d / "mutants.out")))
     return "\n".join(rows)
 
