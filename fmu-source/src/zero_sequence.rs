@@ -59,14 +59,25 @@ pub fn offset_derivative(
 ) -> f64 {
     match kind {
         ZeroSequence::None => 0.0,
-        ZeroSequence::MinMax => -(dv[argmax(v)] + dv[argmin(v)]) / 2.0,
+        ZeroSequence::MinMax => -(dv[top(v, dv)] + dv[bottom(v, dv)]) / 2.0,
         ZeroSequence::ThirdHarmonic => {
             let (a, slope) = (w.envelope(tau), w.envelope_slope(tau));
             let x = 3.0 * w.phase_a_angle(tau);
             let dx = 3.0 * 2.0 * std::f64::consts::PI * w.instantaneous_frequency(tau);
             -(slope * x.cos() - a * dx * x.sin()) / 6.0
         }
-        ZeroSequence::Dpwm1 => clamped_phase(v).map_or(0.0, |k| -dv[k]),
+        ZeroSequence::Dpwm1 => {
+            // of two phases of equal magnitude, the one whose magnitude grows is clamped next
+            let k = top(
+                v.map(f64::abs),
+                std::array::from_fn(|k| dv[k] * v[k].signum()),
+            );
+            if v[k] != 0.0 {
+                -dv[k]
+            } else {
+                0.0
+            }
+        }
     }
 }
 
@@ -75,8 +86,8 @@ pub fn inject(v: [f64; 3], v0: f64) -> [f64; 3] {
     v.map(|x| x + v0)
 }
 
-/// DPWM1's clamped phase: the one of largest magnitude, none while all are 0 (no voltage yet,
-/// nothing to clamp).
+/// DPWM1's clamped phase: the one of largest magnitude (of equal ones the first), none while
+/// all are 0 (no voltage yet, nothing to clamp).
 fn clamped_phase(v: [f64; 3]) -> Option<usize> {
     let k = argmax(v.map(f64::abs));
     (v[k] != 0.0).then_some(k)
@@ -88,6 +99,16 @@ fn argmax(v: [f64; 3]) -> usize {
 
 fn argmin(v: [f64; 3]) -> usize {
     (1..3).fold(0, |k, j| if v[j] < v[k] { j } else { k })
+}
+
+/// The largest phase just after τ: the largest v, of equal ones the one rising fastest.
+fn top(v: [f64; 3], dv: [f64; 3]) -> usize {
+    (1..3).fold(0, |k, j| if (v[j], dv[j]) > (v[k], dv[k]) { j } else { k })
+}
+
+/// The smallest phase just after τ: the smallest v, of equal ones the one falling fastest.
+fn bottom(v: [f64; 3], dv: [f64; 3]) -> usize {
+    (1..3).fold(0, |k, j| if (v[j], dv[j]) < (v[k], dv[k]) { j } else { k })
 }
 
 #[cfg(test)]
@@ -191,6 +212,30 @@ mod tests {
             ..source()
         };
         assert_eq!(injected(ZeroSequence::Dpwm1, &off, 0.01, rail), [0.0; 3]);
+    }
+
+    /// Where two phases are equal, v₀'s slope is the one after τ: the phase that goes on to be
+    /// the largest (smallest, clamped) is the one rising (falling, growing) faster — in either
+    /// order of the phases.
+    #[test]
+    fn at_a_tie_the_slope_is_that_of_the_phase_that_takes_over() {
+        let w = source();
+        let d = |kind, v, dv| offset_derivative(kind, &w, 0.0, v, dv);
+        let mm = ZeroSequence::MinMax;
+        // a and b tied at the top, c the bottom: −(top′ + c′)/2 with top′ = 3
+        assert_eq!(d(mm, [1.0, 1.0, -2.0], [3.0, -3.0, 0.0]), -1.5);
+        assert_eq!(d(mm, [1.0, 1.0, -2.0], [-3.0, 3.0, 0.0]), -1.5);
+        // b and c tied at the bottom, a the top: bottom′ = −4
+        assert_eq!(d(mm, [2.0, -1.0, -1.0], [1.0, 4.0, -4.0]), 1.5);
+        assert_eq!(d(mm, [2.0, -1.0, -1.0], [1.0, -4.0, 4.0]), 1.5);
+        // DPWM1: |a| = |b|, the one growing in magnitude is clamped: −its slope
+        let dp = ZeroSequence::Dpwm1;
+        assert_eq!(d(dp, [1.5, -1.5, 0.0], [2.0, 5.0, -7.0]), -2.0);
+        assert_eq!(d(dp, [1.5, -1.5, 0.0], [-2.0, -5.0, 7.0]), 5.0);
+        assert_eq!(d(dp, [0.0; 3], [1.0, -1.0, 0.0]), 0.0);
+        // and the clamped phase itself, of equal magnitudes, is the first
+        assert_eq!(clamped_phase([1.5, -1.5, 0.0]), Some(0));
+        assert_eq!(clamped_phase([-0.5, 1.5, -1.5]), Some(1));
     }
 
     #[test]
