@@ -37,3 +37,12 @@ def test_unviable_mutants_filed_with_the_caught_by_a_resume_stay_unviable(tmp_pa
     out = _out(tmp_path, previously_caught=["a", "u"], previously_unviable=["u"], caught=["b"])
     s = cargo_mutants.scores(out)
     assert (s["caught"], s["unviable"], s["mutants"]) == (2, 1, 3)
+
+
+def test_only_the_mutants_of_the_current_source_are_counted(tmp_path):
+    out = _out(tmp_path, previously_caught=["f.rs:10:1: old name", "f.rs:12:1: kept"], caught=["f.rs:17:1: moved"])
+    current = ["f.rs:12:1: kept", "f.rs:17:1: moved"]
+    assert cargo_mutants.scores(out, current)["caught"] == 2
+    (tmp_path / "lists").mkdir()
+    (tmp_path / "lists" / "fmu-x.txt").write_text("\n".join(current) + "\n", encoding="utf-8")
+    assert "| fmu-x | 2 | 2 | 0 |" in cargo_mutants.table(tmp_path, tmp_path / "lists")
