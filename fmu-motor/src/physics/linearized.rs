@@ -659,12 +659,15 @@ mod tests {
         let mut a = LinearizedMotor::new(&p, 0.2);
         let mut seen = Vec::new();
         a.step_each(50, 1e-4, v, |j, o, x| seen.push((j, o, *x)));
+        assert_eq!(seen.len(), 50);
         let mut b = LinearizedMotor::new(&p, 0.2);
-        for (j, o, x) in seen {
+        for (k, (j, o, x)) in seen.into_iter().enumerate() {
+            assert_eq!(j, k);
             assert_eq!(b.step(v(j), 1e-4), o, "step {j}");
             assert_eq!(b.state(), x, "step {j}");
         }
         assert_eq!(a.state(), b.state());
+        assert_ne!(a.state(), [[0.0; 2]; 3]);
     }
 
     /// The ramp's rotor currents too are the limit of midpoint-held sub-steps.
