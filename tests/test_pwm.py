@@ -6,6 +6,9 @@
 * its switch_count is the comparison's number of edges (two per carrier period);
 * a Table IV cell is reproducible and pinned.
 """
+import math
+import time
+
 import numpy as np
 import pytest
 
@@ -116,3 +119,106 @@ def test_regular_sampling_takes_each_sample_in_the_step_that_contains_it(samplin
     want = [regular_sampling_average(sampling, u_of_step, k, h_us, half_us) for k in range(n)]
     wrong = [(k, g, w) for k, (g, w) in enumerate(zip(got, want)) if abs(g - w) > 1e-9 * V_FS]
     assert not wrong, f"{len(wrong)} of {n} steps differ, first {wrong[:3]}"
+
+
+# --- the comparison's helpers on closed forms and a miniature Table IV (fast) -------------------
+
+
+def test_cells_and_their_steps():
+    """2 ΔΣ rows × 4 clocks + 2 PWM rows × 5 carriers = 18 cells; h = 1/fs or 1/(20·f_c)."""
+    c = pwm.cells()
+    assert len(c) == 18 and c[0] == ("dsm", "delsig", 20e3) and c[7] == ("dsm", "motor_fir_0.2_bz", 200e3)
+    assert c[8] == ("pwm", "pwm_natural", 2.5e3) and c[-1] == ("pwm", "pwm_regular_symmetric", 30e3)
+    assert pwm.step_of("dsm", 50e3) == 2e-5 and pwm.step_of("pwm", 5e3) == pytest.approx(1e-5, rel=1e-15)
+    assert pwm.label("pwm_natural") == "PWM, natural sampling" and pwm.label("delsig") == "ΔΣ, standard NTF (DELSIG)"
+    u = pwm.commands(5, 0.005)          # a quarter period per step
+    np.testing.assert_allclose(u[:, 0], [192.0, 0.0, -192.0, 0.0, 192.0], atol=1e-12)
+    np.testing.assert_allclose(u[0, 1:], [-96.0, -96.0], atol=1e-12)
+
+
+def _tone(n, f, a, h):
+    return a * np.sin(2 * math.pi * f * np.arange(n) * h)
+
+
+def test_spectral_peak_of_bin_centred_tones():
+    """With the Hann window a bin-centred tone's line is amplitude·N/4: a 1 kHz error of 0.01
+    against a 50 Hz reference of 2 is 20·log10(0.005) = −46.02 dB; a larger 80 Hz error is below
+    the 100 Hz limit and not counted (nor one at 100 Hz itself), unless the limit is lowered."""
+    h, n = 1e-4, 2000                      # 5 Hz bins
+    ref = _tone(n, 50.0, 2.0, h)
+    err = _tone(n, 1000.0, 0.01, h) + _tone(n, 80.0, 0.5, h) + _tone(n, 100.0, 0.015, h)   # 100 Hz: not above
+    peak, freq, spec = pwm.spectral_peak_db(err, ref, h)
+    assert peak == pytest.approx(20 * math.log10(0.005), abs=1e-4)   # np.hanning: symmetric, N/4 to 1e-3
+    assert freq[200] == 1000.0 and spec[200] == pytest.approx(0.005, rel=1e-4) and spec[16] == pytest.approx(0.25, rel=1e-4)
+    assert pwm.spectral_peak_db(err, ref, h, above=50.0)[0] == pytest.approx(20 * math.log10(0.25), abs=1e-4)
+    h, n = 1e-4, 20_000                    # 0.5 Hz bins: a line at 100.5 Hz is above 100 Hz
+    ref, err = _tone(n, 50.0, 2.0, h), _tone(n, 100.5, 0.02, h) + _tone(n, 1000.0, 0.01, h)
+    assert pwm.spectral_peak_db(err, ref, h)[0] == pytest.approx(20 * math.log10(0.01), abs=1e-4)
+
+
+def test_figures_of_a_hand_made_run():
+    """figures: over [SKIP, end), the SNR (a whole-period 150 Hz error of 1 % plus a 50 Hz one:
+    40 dB without the latter), the spectral peak, the torque's peak-to-peak."""
+    h, n = 1e-4, 5000                      # 0.5 s; window [0.2 s, 0.5 s)
+    ref = _tone(n, 50.0, 1.0, h)
+    i = ref + _tone(n, 150.0, 0.01, h) + _tone(n, 50.0, 0.02, h)
+    i[:100] += 10.0
+    torque = np.zeros(n)
+    torque[2000:] = np.linspace(1.0, 1.5, n - 2000)
+    torque[10] = 99.0                      # before the window
+    f = pwm.figures({"i": i, "h": h, "torque": torque, "switching_rate": 5e3, "overload": False}, {"i": ref})
+    assert f["snr_no_fundamental_db"] == pytest.approx(40.0, abs=1e-6)
+    assert f["snr_db"] == pytest.approx(10 * math.log10(0.5 / (0.01 ** 2 / 2 + 0.02 ** 2 / 2)), abs=1e-9)
+    assert f["spectral_peak_db"] == pytest.approx(-40.0, abs=1e-4)
+    assert f["torque_ripple_nm"] == pytest.approx(0.5, abs=1e-12)
+    assert (f["switching_rate"], f["overload"]) == (5e3, False) and len(f["spectrum"][0]) == 1501
+
+
+def test_table4_csv_of_hand_made_figures(tmp_path):
+    c = {"switching_rate": 20012.34, "snr_db": 33.123456, "snr_no_fundamental_db": 35.5, "spectral_peak_db": -38.404,
+         "torque_ripple_nm": 0.384240485, "overload": False}
+    pwm.write_table4_csv(tmp_path / "t4.csv", {"table4": {(k, r, load): c for _, k, r in pwm.cells() for load in pwm.LOADS}})
+    lines = (tmp_path / "t4.csv").read_text().splitlines()
+    assert lines[0] == ("family,design,clock_hz,load_nm,switching_rate_hz,snr_db,snr_no_fundamental_db,"
+                        "spectral_peak_db,torque_ripple_nm,overload")
+    assert len(lines) == 1 + 18 * 3
+    assert lines[1] == "dsm,delsig,20000,0.0,20012.3,33.1235,35.5000,-38.40,0.38424,0"
+    assert lines[-1] == "pwm,pwm_regular_symmetric,30000,5.08,20012.3,33.1235,35.5000,-38.40,0.38424,0"
+
+
+def test_a_miniature_table4_is_its_cells_computed_one_by_one(monkeypatch, tmp_path, capsys):
+    """study_pwm over one ΔΣ and one PWM cell at one load, shortened (30 ms, window from 10 ms):
+    each entry is figures() of run_cell against run_motor's reference computed here."""
+    monkeypatch.setattr(pwm, "PATHS", dict(pwm.PATHS))       # study_pwm points it at `dist`
+    monkeypatch.setattr(pwm, "RUN_SECONDS", 0.03)
+    monkeypatch.setattr(pwm, "SKIP", 0.01)
+    monkeypatch.setattr(pwm, "LOADS", (1.366,))
+    monkeypatch.setattr(pwm, "DSM_FS", (20e3,))
+    monkeypatch.setattr(pwm, "PWM_FC", (2.5e3,))
+    monkeypatch.setattr(pwm, "DSM_ROWS", pwm.DSM_ROWS[1:])
+    monkeypatch.setattr(pwm, "PWM_ROWS", pwm.PWM_ROWS[:1])
+    t0 = time.perf_counter()
+    r = pwm.study_pwm(processes=1)                         # progress on stderr by default
+    elapsed = time.perf_counter() - t0
+    lines = capsys.readouterr().err.splitlines()
+    assert len(lines) == 4 and all(f"[pwm {k:3d}/4]" in line for k, line in enumerate(lines, 1))
+    assert sorted(line.split("] ")[1].split(":")[0] for line in lines) == [
+        "cell motor_fir_0.2_bz 20 kHz Λ=1.366", "cell pwm_natural 2.5 kHz Λ=1.366",
+        "reference dsm 20 kHz Λ=1.366", "reference pwm 2.5 kHz Λ=1.366"]
+    assert 0 < r["wall_s"] <= elapsed
+    assert set(r["table4"]) == {("motor_fir_0.2_bz", 20e3, 1.366), ("pwm_natural", 2.5e3, 1.366)} and r["wall_s"] > 0
+    for fam, key, rate in (("dsm", "motor_fir_0.2_bz", 20e3), ("pwm", "pwm_natural", 2.5e3)):
+        ref, _ = pwm.run_motor(1.366, pwm.step_of(fam, rate))
+        want = pwm.figures(pwm.run_cell(fam, key, rate, 1.366), {"i": ref})
+        got = r["table4"][(key, rate, 1.366)]
+        for k in ("snr_db", "snr_no_fundamental_db", "spectral_peak_db", "torque_ripple_nm", "switching_rate", "overload"):
+            assert got[k] == want[k], (key, k)
+        assert got["overload"] is False         # 60 % of full scale: no overload, no overmodulation
+        t0 = time.perf_counter()
+        args, out = pwm._task(("cell", fam, key, rate, 1.366))           # the pool's units of work
+        assert args == ("cell", fam, key, rate, 1.366) and 0 < out["wall_s"] <= time.perf_counter() - t0
+        assert pwm.figures(out, {"i": ref})["snr_db"] == want["snr_db"]
+        _, out = pwm._task(("reference", fam, None, rate, 1.366))
+        assert np.array_equal(out["i"], ref) and len(out["torque"]) == len(ref)
+    with pytest.raises(FileNotFoundError):
+        pwm.study_pwm(dist=tmp_path, processes=1, progress=False)     # the FMUs of `dist`, none here
