@@ -582,7 +582,8 @@ fn model_exchange_voltages_follow_the_time_set() {
     use fmi_import::fmi3::Library as Library3;
     use fmu_source::md::INSTANTIATION_TOKEN;
     let lib = Library3::load(&fmi_import::release_library("fmu_source")).unwrap();
-    let (amplitude, frequency, phase, t0) = (300.0, 50.0, 0.3, 0.25);
+    // (t_start not a multiple of half a period: τ must not come out a whole period off)
+    let (amplitude, frequency, phase, t0) = (300.0, 50.0, 0.3, 0.2537);
     let (inst, _) = lib.instantiate_model_exchange("src", INSTANTIATION_TOKEN, false);
     let inst = inst.unwrap();
     assert_eq!(
