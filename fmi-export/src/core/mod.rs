@@ -27,4 +27,6 @@ pub use model_exchange::EventInfo;
 #[cfg(test)]
 mod tests;
 #[cfg(test)]
+mod tests_declarations;
+#[cfg(test)]
 mod tests_me;

@@ -809,6 +809,18 @@ fn directional_and_adjoint_derivatives_are_the_jacobian_and_its_transpose() {
                 .map(|k| (0..3).map(|u| JACOBIAN[u][k] * seed[u]).sum())
                 .collect();
             assert_eq!(out.to_vec(), jt_seed);
+            // Not square: two unknowns take two seed values and give one sensitivity per
+            // known, (∂der(x0)/∂u, ∂der(x1)/∂u)·(1, 3) = 2.
+            let mut per_known = [0.0];
+            assert_eq!(
+                inst.get_adjoint_derivative(&[DX0, DX1], &[U], &[1.0, 3.0], &mut per_known),
+                Status::Ok
+            );
+            assert_eq!(per_known, [2.0]);
+            assert_eq!(
+                inst.get_adjoint_derivative(&[DX0, DX1], &[U], &[1.0], &mut per_known),
+                Status::Error
+            );
         }
     }
 }

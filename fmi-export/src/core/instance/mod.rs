@@ -184,9 +184,9 @@ impl<M: CoSimModel> Instance<M> {
         inst
     }
 
-    /// The start of `samples_per_step` (1 without block ports).
-    fn default_samples_per_step() -> u64 {
-        M::BLOCKS.samples_per_step.map_or(1, |p| p.start.max(1))
+    /// The start of `samples_per_step` (1 without block ports, so always 1 in FMI 2.0).
+    fn default_samples_per_step(&self) -> u64 {
+        self.blocks.samples_per_step.map_or(1, |p| p.start.max(1))
     }
 
     /// Gives every block port `n` elements, input blocks filled with their scalars' values
@@ -222,7 +222,7 @@ impl<M: CoSimModel> Instance<M> {
                 None => {}
             }
         }
-        self.resize_blocks(Self::default_samples_per_step());
+        self.resize_blocks(self.default_samples_per_step());
     }
 
     pub fn version(&self) -> FmiVersion {
