@@ -171,5 +171,12 @@ mod tests {
                 (Status::Ok, CALLS.to_string(), "fmi3DoStep".to_string())
             ]
         );
+        // The handle the C glue keeps (to refuse a re-entering call without the instance) is
+        // the master's callback itself, whatever the categories.
+        l.set_categories(false, &[]).unwrap();
+        let kept = l.sink().expect("the logger's sink");
+        kept(Status::Error, ERROR, "refused");
+        assert_eq!(got.borrow().last().unwrap().2, "refused");
+        assert!(Logger::new(None, CATS, true).sink().is_none());
     }
 }

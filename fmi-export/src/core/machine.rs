@@ -557,6 +557,9 @@ mod tests {
     fn phase_sets() {
         let s = Phases::of(&[Instantiated, Terminated]);
         assert!(s.contains(Instantiated) && s.contains(Terminated) && !s.contains(Error));
+        // A set: a phase named twice is in it once, not toggled out.
+        assert!(Phases::of(&[EventMode, EventMode, EventMode]).contains(EventMode));
+        assert!(Phases::of(&[EventMode, EventMode]).contains(EventMode));
         assert!(Phase::ALL
             .iter()
             .all(|p| Phases::ALL.contains(*p) && !Phases::NONE.contains(*p)));

@@ -1,8 +1,8 @@
 //! Unit tests of what the core derives from a model's declarations, on a model that declares
 //! what the other test models do not: no partial derivatives (each FMI 3.0 function names the
 //! capability it lacks), partials that are not finite, a `samples_per_step` starting above 1
-//! with an input block of its own start value, a variable only FMI 3.0 exposes, and the trace
-//! of calls (`logCalls`).
+//! with an input block of its own start value, a variable only FMI 3.0 exposes, parameters
+//! bounded on both sides or on one, and the trace of calls (`logCalls`).
 
 use super::*;
 use crate::{
@@ -38,8 +38,12 @@ const fn real(
 const U: u32 = 0;
 const Y: u32 = 1;
 const Z: u32 = 2;
-/// FMI 3.0 only (3 is `time`'s, one above the largest of `VARIABLES`).
-const W: u32 = 5;
+/// Parameters in [0, 10], ≥ 1 and ≤ −1.
+const K: u32 = 3;
+const LO: u32 = 4;
+const HI: u32 = 5;
+/// FMI 3.0 only (6 is `time`'s, one above the largest of `VARIABLES`).
+const W: u32 = 7;
 const SPS: u32 = 10;
 const A_BLOCK: u32 = 11;
 const Y_BLOCK: u32 = 12;
@@ -52,7 +56,24 @@ const VARIABLES: &[Variable] = &[
     real("u", U, Causality::Input, Variability::Continuous, Some(0.0)),
     real("y", Y, Causality::Output, Variability::Continuous, None),
     real("z", Z, Causality::Output, Variability::Continuous, None),
+    bounded("k", K, Some(0.0), Some(10.0)),
+    bounded("lo", LO, Some(1.0), None),
+    bounded("hi", HI, None, Some(-1.0)),
 ];
+
+/// A fixed parameter within `min`/`max`, starting at 0 (so `lo` and `hi` start outside).
+const fn bounded(name: &'static str, vr: u32, min: Option<f64>, max: Option<f64>) -> Variable {
+    let mut v = real(
+        name,
+        vr,
+        Causality::Parameter,
+        Variability::Fixed,
+        Some(0.0),
+    );
+    v.min = min;
+    v.max = max;
+    v
+}
 
 const BLOCKS: Blocks = Blocks {
     samples_per_step: Some(StructuralParameter {
@@ -98,6 +119,8 @@ const BLOCKS: Blocks = Blocks {
 struct Probe<const PARTIALS: bool> {
     u: f64,
     w: f64,
+    /// k, lo, hi
+    bounded: [f64; 3],
     blocks: BlockPorts,
 }
 
@@ -114,6 +137,7 @@ impl<const PARTIALS: bool> CoSimModel for Probe<PARTIALS> {
         Probe {
             u: 0.0,
             w: 0.0,
+            bounded: [0.0; 3],
             blocks: BlockPorts::new(BLOCKS.ports),
         }
     }
@@ -134,6 +158,7 @@ impl<const PARTIALS: bool> CoSimModel for Probe<PARTIALS> {
             U | Y => self.u,
             Z => self.u.ln(),
             W => self.w,
+            K | LO | HI => self.bounded[(vr - K) as usize],
             _ => unreachable!("real vr {vr}"),
         }
     }
@@ -141,6 +166,7 @@ impl<const PARTIALS: bool> CoSimModel for Probe<PARTIALS> {
         match vr {
             U => self.u = x,
             W => self.w = x,
+            K | LO | HI => self.bounded[(vr - K) as usize] = x,
             _ => unreachable!("real vr {vr}"),
         }
     }
@@ -176,6 +202,7 @@ fn last_message(log: &Log) -> String {
 
 fn initialized<const PARTIALS: bool>(version: FmiVersion) -> (Instance<Probe<PARTIALS>>, Log) {
     let (mut inst, log) = probe::<PARTIALS>(version);
+    assert_eq!(inst.set_real(&[LO, HI], &[1.0, -1.0]), Status::Ok);
     let entered = match version {
         FmiVersion::Fmi2 => {
             assert_eq!(inst.setup_experiment(None, 0.0, None), Status::Ok);
@@ -290,7 +317,7 @@ fn a_variable_only_fmi3_exposes_is_unknown_to_fmi2() {
     assert_eq!(inst.model().w, 0.25);
     let (mut inst, log) = initialized::<true>(FmiVersion::Fmi2);
     assert_eq!(inst.get_real(&[W], &mut w), Status::Error);
-    assert_eq!(last_message(&log), "fmi2GetReal: unknown value reference 5");
+    assert_eq!(last_message(&log), "fmi2GetReal: unknown value reference 7");
 }
 
 #[test]
@@ -317,4 +344,30 @@ fn calls_are_traced_only_once_log_calls_is_enabled() {
         ))
     );
     assert_eq!(formatted.get(), 1);
+}
+
+#[test]
+fn a_parameter_outside_its_bounds_is_refused_naming_them() {
+    let cases = [
+        (K, 10.5, "k: must be in [0, 10], got 10.5"),
+        (LO, 0.5, "lo: must be >= 1, got 0.5"),
+        (HI, 0.0, "hi: must be <= -1, got 0"),
+    ];
+    for version in [FmiVersion::Fmi2, FmiVersion::Fmi3] {
+        for (vr, x, message) in cases {
+            let (mut inst, log) = probe::<true>(version);
+            assert_eq!(inst.set_real(&[LO, HI, vr], &[1.0, -1.0, x]), Status::Ok);
+            let entered = match version {
+                FmiVersion::Fmi2 => {
+                    assert_eq!(inst.setup_experiment(None, 0.0, None), Status::Ok);
+                    inst.enter_initialization_mode()
+                }
+                FmiVersion::Fmi3 => inst.enter_initialization_mode_with(None, 0.0, None),
+            };
+            assert_eq!(entered, Status::Ok);
+            assert_eq!(inst.exit_initialization_mode(), Status::Error);
+            let f = inst.fname(Op::ExitInitializationMode);
+            assert_eq!(last_message(&log), format!("{f}: {message}"));
+        }
+    }
 }
