@@ -167,6 +167,62 @@ mod tests {
     }
 
     #[test]
+    fn the_writers_bytes_are_little_endian_with_length_prefixes() {
+        let mut w = StateWriter::default();
+        w.f64(1.5);
+        w.str("ab");
+        w.bool(false);
+        let bytes = w.into_bytes();
+        let mut expected = 1.5f64.to_le_bytes().to_vec();
+        expected.extend_from_slice(&2u64.to_le_bytes());
+        expected.extend_from_slice(b"ab\0");
+        assert_eq!(bytes, expected);
+        let mut r = StateReader::new(&bytes);
+        assert_eq!(r.f64().unwrap(), 1.5);
+        assert!(!r.is_at_end(), "a string and a boolean are left");
+        assert_eq!(r.str().unwrap(), "ab");
+        assert!(!r.bool().unwrap());
+        assert!(r.is_at_end());
+    }
+
+    #[test]
+    fn a_length_beyond_the_buffer_is_refused_before_reading() {
+        // Three f64 announced, two present (16 bytes left after the length); a string of 17
+        // bytes announced, 16 present.
+        let mut w = StateWriter::default();
+        w.u64(3);
+        w.f64(1.0);
+        w.f64(2.0);
+        let bytes = w.into_bytes();
+        let beyond = "FMU state corrupt: length beyond the buffer";
+        assert_eq!(StateReader::new(&bytes).f64s().unwrap_err(), beyond);
+        let mut w = StateWriter::default();
+        w.u64(17);
+        w.f64s(&[1.0]);
+        let bytes = w.into_bytes();
+        assert_eq!(StateReader::new(&bytes).str().unwrap_err(), beyond);
+        // Exactly what is left is fine.
+        let mut w = StateWriter::default();
+        w.f64s(&[1.0, 2.0]);
+        let bytes = w.into_bytes();
+        assert_eq!(StateReader::new(&bytes).f64s().unwrap(), [1.0, 2.0]);
+    }
+
+    #[test]
+    fn a_buffer_too_short_for_magic_version_and_checksum_is_refused_as_such() {
+        // 8 + 4 + 8 = 20 bytes is the shortest envelope that can be checked at all.
+        let mut b = MAGIC.to_vec();
+        b.resize(19, 0);
+        let short = "not an FMU state of this FMU (bad magic or too short)";
+        assert_eq!(open("{guid}", &b).unwrap_err(), short);
+        b.push(0);
+        assert_eq!(
+            open("{guid}", &b).unwrap_err(),
+            "FMU state corrupt (checksum mismatch)"
+        );
+    }
+
+    #[test]
     fn truncated_corrupt_and_foreign_buffers_are_rejected() {
         let bytes = sample();
         for n in 0..bytes.len() {

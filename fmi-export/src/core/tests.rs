@@ -701,6 +701,38 @@ fn experiment_arguments_are_checked_all_or_nothing() {
             Phase::Instantiated,
             "a refused fmi3EnterInitializationMode does not enter"
         );
+        // An experiment of no length is one: stopTime = startTime is accepted.
+        let accepted = match version {
+            FmiVersion::Fmi2 => inst.setup_experiment(None, 1.0, Some(1.0)),
+            FmiVersion::Fmi3 => inst.enter_initialization_mode_with(None, 1.0, Some(1.0)),
+        };
+        assert_eq!(accepted, Status::Ok);
+    }
+}
+
+#[test]
+fn a_step_of_no_length_or_not_finite_is_refused_and_changes_nothing() {
+    for version in VERSIONS {
+        let (mut inst, log) = instance(version);
+        drive(&mut inst, Phase::StepComplete);
+        let (t, before) = (inst.time(), inst.save_state());
+        let f = inst.fname(Op::DoStep);
+        for (h, shown) in [
+            (0.0, "0"),
+            (-H, "-0.1"),
+            (f64::INFINITY, "inf"),
+            (f64::NAN, "NaN"),
+        ] {
+            assert_eq!(inst.do_step(t, h), Status::Error, "h = {h}");
+            assert_eq!(
+                errors(&log).last().unwrap(),
+                &format!("{f}: communicationStepSize must be finite and > 0, got {shown}")
+            );
+            assert_eq!(inst.phase(), Phase::StepComplete);
+            assert_eq!(inst.save_state(), before);
+        }
+        // The smallest step there is goes.
+        assert_eq!(inst.do_step(t, f64::MIN_POSITIVE), Status::Ok);
     }
 }
 

@@ -501,11 +501,12 @@ mod tests {
         a.set_state(s);
         let o2 = a.step(v, 0.0, 2.5e-4);
         assert_eq!(o1, o2);
-        // h = 0 is a no-op.
+        // h = 0 is a no-op; the mean over no time is the present value (its limit), not 0/0.
         let s = a.state();
         let o = a.step(v, 0.0, 0.0);
         assert_eq!(a.state(), s);
         assert_eq!(o.i_abc, a.i_abc());
+        assert_eq!(o.i_abc_avg, a.i_abc());
     }
 
     #[test]
