@@ -583,3 +583,42 @@ def test_summary_edge_cells_by_hand(tmp_path):
                          "| cells | first cell | error |\n| --- | --- | --- |\n| 1 | FIR 8 σd 0.2 @ σ = 0.2 | boom |\n")
     rows[2]["switching_rate"] = None
     assert "| 0.2 | DELSIG 4 | 34.00 | — | — | 0.500 | DELSIG 3 (32.00) |" in _summary_text(tmp_path, rows[:3])
+
+
+def test_summary_decimals_are_those_of_the_ten_designs_shown(tmp_path):
+    """The worst-case table shows the ten best designs at the fewest decimals (at least 2) at which
+    those ten print apart: an 11th design, not shown, whose worst case (11.00) prints like the
+    10th's (11.001) at 2 decimals does not add a decimal to the table."""
+    many = [_row("delsig", 0.2, 10.0 + k, 1e3, order=k + 1, osr=64.0) for k in range(11)]
+    many[1]["snr_db"], many[0]["snr_db"] = 11.001, 11.0
+    text = _summary_text(tmp_path, many)
+    shown = [(12 - n, 21.0 - n if n < 10 else 11.001) for n in range(1, 11)]  # (DELSIG order, worst case)
+    for n, (order, w) in enumerate(shown, 1):
+        assert f"| {n} | DELSIG {order} | {w:.2f} | 0.2 | {w:.2f} | 1.0 |\n" in text
+    assert len({f"{w:.2f}" for _, w in shown}) == 10 and "| 11 |" not in text
+
+
+def test_summary_front_keeps_the_best_of_designs_at_one_rate_whatever_their_worst_slips(tmp_path):
+    """Two designs up to the same switching rate (40 kHz), the worse one (DELSIG 3, 30 dB) with its
+    worst case at the larger slip (0.6), the better one (DELSIG 4, 32 dB) at 0.2, and a slower one
+    (DELSIG 2, 28.5 dB at 30 kHz): the front is the designs no other matches or beats in worst-case
+    SNR at no higher a rate (worked out here from the worst cases), one per rate: DELSIG 2, DELSIG 4."""
+    from drive_study.sweep import summary
+
+    d2 = {"order": 2, "osr": 1000.0}
+    rows = [
+        _row("delsig", 0.2, 31.0, 40e3, **D3),
+        _row("delsig", 0.6, 30.0, 40e3, **D3),
+        _row("delsig", 0.2, 32.0, 40e3, **D4),
+        _row("delsig", 0.6, 33.0, 40e3, **D4),
+        _row("delsig", 0.2, 29.0, 30e3, **d2),
+        _row("delsig", 0.6, 28.5, 30e3, **d2),
+    ]
+    wc = summary.worst_case(rows, [0.2, 0.6])
+    assert [(d["order"], w, s, sw) for d, w, s, _, sw in wc] == [(4, 32.0, 0.2, 40e3), (3, 30.0, 0.6, 40e3), (2, 28.5, 0.6, 30e3)]
+    undominated = [
+        (d["order"], w, sw) for d, w, _, _, sw in wc if not any(w2 >= w and sw2 <= sw and (w2, sw2) != (w, sw) for _, w2, _, _, sw2 in wc)
+    ]
+    assert sorted(undominated, key=lambda x: x[2]) == [(2, 28.5, 30e3), (4, 32.0, 40e3)]
+    front = [line for line in _summary_text(tmp_path, rows).splitlines() if line.startswith("- ")]
+    assert front == ["- DELSIG 2: 28.50 dB, 30.0 kHz", "- DELSIG 4: 32.00 dB, 40.0 kHz"]

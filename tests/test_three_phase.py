@@ -1,6 +1,8 @@
 """The three-phase study's building blocks through the FMUs, in short runs: the floating
 neutral, the band zero's exact fundamental, a Table III cell pinned and reproducible."""
 import math
+import shutil
+import time
 
 import numpy as np
 import pytest
@@ -270,6 +272,73 @@ def test_a_miniature_study_is_its_cells_computed_one_by_one(monkeypatch, capsys)
     assert np.array_equal(got["design_slip"], tracked["design_slip"])
 
 
+def _miniature(monkeypatch, rows, strategies, loads=(1.366,)):
+    """The miniature study of the test above (30 ms, window from 10 ms, a 20 ms load step); the
+    paths the study sets are restored after the test."""
+    short = {"RUN_SECONDS": 0.03, "STEP_SECONDS": 0.02, "SKIP": 0.01, "LOADS": loads, "ROWS": rows, "STRATEGIES": strategies}
+    for name, value in short.items():
+        monkeypatch.setattr(tp, name, value)
+    monkeypatch.setattr(tp, "PATHS", dict(tp.PATHS))
+
+
+def test_a_study_runs_the_fmus_of_its_dist_directory(tmp_path, monkeypatch):
+    """study_three_phase(dist=d) with d a directory of the test's own holding copies of the two
+    FMUs: every FMU file it opens, in this process and in the pool's (logged to a file across the
+    fork), is one of d's, and both are; its wall_s lies between 0 and the wall time measured
+    around the call. At 0 N·m (σ_ref = 0.131, far from the FMU's default design slip 0.2) the
+    matched row's cell is that of run_drive at σd = σ_ref, which differs from the one at 0.2."""
+    d = tmp_path / "elsewhere"
+    d.mkdir()
+    for name in ("DeltaSigmaModulator", "InductionMotor"):
+        shutil.copy(fmu.fmu_file(name), d / f"{name}.fmu")
+    opened, init = tmp_path / "opened.txt", fmu.FmuFile.__init__
+
+    def logged_init(self, path):
+        with open(opened, "a") as f:
+            f.write(f"{path}\n")
+        init(self, path)
+
+    monkeypatch.setattr(fmu.FmuFile, "__init__", logged_init)
+    _miniature(monkeypatch, (tp.ROWS[7],), (tp.STRATEGIES[0],), loads=(0.0,))
+    t = time.perf_counter()
+    r = tp.study_three_phase(dist=d, processes=1, progress=False)
+    wall = time.perf_counter() - t
+    assert set(opened.read_text().splitlines()) == {str(d / "DeltaSigmaModulator.fmu"), str(d / "InductionMotor.fmu")}
+    assert 0 < r["wall_s"] <= wall
+    n, k0 = 3000, 1000
+    sigma = tp.reference_slip(0.0)
+    assert r["sigma_ref"] == {0.0: sigma} and abs(sigma - 0.2) > 0.05
+    ref_i, _ = tp.run_reference(tp._constant(0.0), n)
+    matched = tp.run_drive({**tp.FIR, "design_slip": sigma}, tp._constant(0.0), n)
+    c = r["table3"][("motor_fir_matched", 0.0)]
+    assert c["snr_db"] == snr_db(matched["i"], ref_i, k0, n) and c["switching_rate"] == matched["switching_rate"]
+    assert c["snr_db"] != snr_db(tp.run_drive(tp.FIR, tp._constant(0.0), n)["i"], ref_i, k0, n)
+
+
+def test_a_block_step_study_runs_the_fmi3_fmus_in_blocks(monkeypatch):
+    """samples_per_step = 500: every run of the study (the references, the cells, the load-step
+    strategies) steps dist/fmi3's FMUs in blocks of 500 ticks: its figures are those of the
+    one-tick runs through the FMI 2.0 FMUs (block runs are those bit for bit), and a tracking
+    master far from the slip (σd = 0.6) re-designs at step boundaries only, first after the first
+    block (500 ticks), in force from the next block on."""
+    row, far = tp.ROWS[2], ("motor_fir_tracking", "FIR tracking the slip", {**tp.FIR, "design_slip": 0.6}, True)
+    _miniature(monkeypatch, (row,), (far,))
+    r = tp.study_three_phase(processes=1, progress=False, samples_per_step=500)
+    assert r["samples_per_step"] == 500
+    tp.PATHS.update(modulator=fmu.fmu_file("DeltaSigmaModulator"), motor=fmu.fmu_file("InductionMotor"))
+    n, k0 = 3000, 1000
+    assert r["sigma_ref"] == {1.366: tp.reference_slip(1.366)}
+    ref_i, ref_s = tp.run_reference(tp._constant(1.366), n)
+    run = tp.run_drive(row[2], tp._constant(1.366), n)
+    c = r["table3"][("motor_fir_0.2", 1.366)]
+    assert c["snr_db"] == snr_db(run["i"], ref_i, k0, n) and c["slip_ref"] == float(np.mean(ref_s[k0:]))
+    assert np.array_equal(r["step_reference"]["i"], tp.run_reference(tp._step_load, 2000)[0])
+    trk = r["load_step"]["motor_fir_tracking"]
+    red = trk["redesigns"]
+    assert red and red[0][0] == pytest.approx(500 * H, rel=1e-12) and all(round(t / H) % 500 == 0 for t, _, _ in red)
+    assert np.all(trk["design_slip"][:500] == 0.6) and np.all(trk["design_slip"][500:1000] == red[0][1])
+
+
 def _load_step_at_300(k):
     return 0.0 if k < 300 else 5.08
 
@@ -332,6 +401,54 @@ def test_blocks_carry_the_design_slip_and_re_design_at_step_boundaries():
     lp = (1 - a) ** 500 * s[0] + float(np.sum(a * (1 - a) ** (499 - m) * s[:500]))
     assert red[0][1] == pytest.approx(lp, abs=1e-5)
     assert np.all(trk["design_slip"][:500] == 0.6) and np.all(trk["design_slip"][500:1000] == red[0][1])
+
+
+def test_the_driven_motor_starts_in_the_steady_state_of_tick_0s_load():
+    """A load that changes at tick 1 (0 → 5.08 N·m): the driven motor's first tick is that of a
+    run at a constant 0 N·m, its slip near the reference's steady no-load slip (0.131; the legs'
+    fundamental is 0.4–1.1 % above the command's), not near 5.08 N·m's (0.6); the new load
+    acts from tick 1 on (the motor slows: the slip grows above the constant-load run's)."""
+    p = {**tp.FIR, "design_slip": 0.2}
+    step = tp.run_drive(p, lambda k: 0.0 if k < 1 else 5.08, 3)
+    zero = tp.run_drive(p, tp._constant(0.0), 3)
+    assert step["i"][0] == zero["i"][0] and step["slip"][0] == zero["slip"][0]
+    assert abs(step["slip"][0] - tp.reference_slip(0.0)) < 0.01
+    assert step["slip"][1] > zero["slip"][1] and step["slip"][2] > zero["slip"][2]
+
+
+def test_a_re_design_reaches_the_modulators_and_its_wall_time_is_bounded():
+    """A tracking master at σd = 0.6 at no load (slip 0.13) re-designs once, after tick 0: from
+    then on leg a carries the levels of three modulators stepped here by hand and re-designed at
+    that slip between ticks 0 and 1, which differ from those of the fixed design; the
+    re-design's wall time lies between 0 and the wall time measured around the run."""
+    p, n = {**tp.FIR, "design_slip": 0.6}, 400
+    t = time.perf_counter()
+    r = tp.run_drive(p, tp._constant(0.0), n, tracking=True)
+    wall = time.perf_counter() - t
+    ((t1, d1, w),) = r["redesigns"]
+    assert t1 == H and abs(d1 - 0.6) > 0.4 and 0 <= w <= wall
+    u = tp.commands(n)
+
+    def leg_a(design_at_tick_1):
+        with ThreeLegs(fmu.fmu_file("DeltaSigmaModulator"), p, H) as legs:
+            out = []
+            for k in range(n):
+                if k == 1 and design_at_tick_1 is not None:
+                    legs.set_parameters({"design_slip": design_at_tick_1})
+                out.append(legs.step(k * H, u[k])[0])
+        return np.array(out)
+
+    redesigned, fixed = leg_a(d1), leg_a(None)
+    assert np.array_equal(r["v_a"], redesigned) and not np.array_equal(redesigned, fixed)
+
+
+def test_a_task_reports_its_own_wall_time(monkeypatch):
+    """The pool's unit of work times itself: 0 < wall_s ≤ the wall time measured around it."""
+    monkeypatch.setattr(tp, "RUN_SECONDS", 0.03)
+    t = time.perf_counter()
+    _, out = tp._task(("reference", "reference", 1.366, None, None))
+    wall = time.perf_counter() - t
+    assert len(out["i"]) == 3000 and 0 < out["wall_s"] <= wall
 
 
 def test_windowed_snr_of_a_changing_error():
