@@ -230,6 +230,7 @@ def test_me_checks_can_fail():
     assert "torque at t = 0.2" in mismatch(res, bent, cc.ME_RTOL)
 
 
+@pytest.mark.cross
 @pytest.mark.parametrize("version,fmi3", VERSIONS)
 @pytest.mark.parametrize("name", MODELS)
 def test_each_carried_platform_has_the_native_directory(name, version, fmi3):

@@ -15,6 +15,8 @@ from conftest import MODELS, fmu_path
 
 from drive_study.fmu import DIST
 
+pytestmark = pytest.mark.cross
+
 #: the binaries of an archive, by FMI version: (platform folder, file name extension)
 PLATFORMS = {
     2: (("linux64", "so"), ("win64", "dll"), ("aarch64-linux", "so")),
