@@ -641,5 +641,63 @@ mod tests {
         let z = ds_optzeros(3, 1).unwrap();
         assert_eq!(z[0], 0.0);
         assert!(ds_optzeros(9, 1).is_none());
+        // opt = 0: all n zeros at DC (a lone one and pairs, as the others).
+        for n in 1..=MAX_ORDER {
+            assert_eq!(ds_optzeros(n, 0), Some(vec![0.0; n]), "n = {n}");
+        }
+        assert!(ds_optzeros(0, 0).is_none() && ds_optzeros(3, 3).is_none());
+    }
+
+    /// The distance from x to the nearest root of Legendre's P_n, to first order: the Newton
+    /// step P_n/P_n', by the recurrence (k+1)·P_{k+1} = (2k+1)·x·P_k − k·P_{k−1} and
+    /// (x² − 1)·P_n' = n·(x·P_n − P_{n−1}).
+    fn legendre_root_distance(n: usize, x: f64) -> f64 {
+        let (mut p0, mut p1) = (1.0, x);
+        for k in 1..n {
+            let k = k as f64;
+            (p0, p1) = (p1, ((2.0 * k + 1.0) * x * p1 - k * p0) / (k + 1.0));
+        }
+        let dp = n as f64 * (x * p1 - p0) / (x * x - 1.0);
+        (p1 / dp).abs()
+    }
+
+    #[test]
+    fn optimal_zeros_are_the_gauss_legendre_nodes() {
+        // Minimizing ∫₋₁¹ Π(x − zᵢ)² dx puts the zeros at the roots of P_n: every one of the
+        // n zeros, exactly for n ≤ 5 (closed forms); DELSIG's 8-digit tables for n ≥ 6, which
+        // the port keeps as they are, are within 3·10⁻⁶ (n = 8: 0.18343709 for 0.1834346425).
+        for n in 1..=MAX_ORDER {
+            let z = ds_optzeros(n, 1).unwrap();
+            assert_eq!(z.len(), n);
+            let tol = if n >= 6 { 3e-6 } else { 1e-14 };
+            for &x in &z {
+                let d = legendre_root_distance(n, x);
+                assert!(d < tol, "n = {n}: {x} is {d} from a root of P_n");
+            }
+            // n distinct roots: P_n has no others
+            let mut sorted = z.clone();
+            sorted.sort_by(f64::total_cmp);
+            assert!(
+                sorted.windows(2).all(|w| w[1] - w[0] > 0.1),
+                "n = {n}: {sorted:?}"
+            );
+        }
+    }
+
+    #[test]
+    fn rms_gain_of_a_differentiator_is_the_closed_form() {
+        // |1 − e^{−j2πf}|² = 4·sin²(πf): over f = 0.1, 0.175, 0.25 the RMS of those.
+        let h = Zpk {
+            zeros: vec![C64::new(1.0, 0.0)],
+            poles: vec![C64::new(0.0, 0.0)],
+        };
+        let closed = |fs: &[f64]| {
+            let s: f64 = fs.iter().map(|f| 4.0 * (PI * f).sin().powi(2)).sum();
+            (s / fs.len() as f64).sqrt()
+        };
+        let g = rms_gain(&h, 0.1, 0.25, 3);
+        assert!((g - closed(&[0.1, 0.175, 0.25])).abs() < 1e-14, "{g}");
+        // one point: f1 alone
+        assert!((rms_gain(&h, 0.1, 0.25, 1) - closed(&[0.1])).abs() < 1e-14);
     }
 }
