@@ -6,7 +6,7 @@
 
 use std::ffi::{CStr, CString};
 use std::os::raw::{c_char, c_int, c_uint, c_void};
-use std::path::{Path, PathBuf};
+use std::path::Path;
 use std::sync::{Arc, Mutex};
 
 pub const OK: i32 = 0;
@@ -427,41 +427,11 @@ impl Drop for Instance<'_> {
 }
 
 pub mod fmi3;
+mod release_library;
 mod shared_library;
+pub use release_library::release_library;
 pub use shared_library::{library_dir, library_file_name, SharedLibrary};
 mod slave;
 pub use slave::{AnyLibrary, FmiVersion, Slave, VERSIONS};
 mod test_environment;
 pub use test_environment::{time_scale, under_qemu, under_valgrind};
-
-/// The library of an FMU crate as built by `scripts/build-fmus`
-/// ([`library_dir`]/[`library_file_name`]: `target/release/lib<crate>.so` natively): one library
-/// per FMU, exporting both the FMI 2.0 and the FMI 3.0 functions with the package's feature
-/// `fmi-exports` (a plain `cargo build` of the package writes a library without them there).
-///
-/// With `FMU_LIBRARY_FROM_TEST_BUILD=<profile>` (scripts/mutants sets `mutation`), the library
-/// that the test build itself just linked is preferred where there is one: `cargo test
-/// --profile <profile> -p <crate> --features <crate>/fmi-exports` writes the crate's cdylib, with
-/// the exports, to `target/<profile>/deps/` (it does not copy it up), so a C-ABI test then loads
-/// the code under test — a mutant's — not the library build-fmus left in `target/release/`.
-pub fn release_library(crate_name: &str) -> PathBuf {
-    if let Some(profile) = std::env::var_os("FMU_LIBRARY_FROM_TEST_BUILD").filter(|v| !v.is_empty())
-    {
-        let fresh = Path::new(env!("CARGO_MANIFEST_DIR"))
-            .join("..")
-            .join("target")
-            .join(profile)
-            .join("deps")
-            .join(library_file_name(crate_name));
-        if fresh.exists() {
-            return fresh;
-        }
-    }
-    let p = library_dir().join(library_file_name(crate_name));
-    assert!(
-        p.exists(),
-        "{} not found: run scripts/build-fmus first",
-        p.display()
-    );
-    p
-}
