@@ -685,6 +685,30 @@ mod tests {
     }
 
     #[test]
+    fn even_orders_with_zeros_at_band_centre_keep_a_double_zero_at_dc() {
+        // opt = 2: DELSIG's variant of the optimal zeros with a pair at DC for even n; opt = 1
+        // puts none there. Order 4 at OSR 32: z = 1 twice, then e^{±j·√(5/7)·π/32}.
+        let at_dc = |h: &Zpk| {
+            h.zeros
+                .iter()
+                .filter(|z| (*z - C64::new(1.0, 0.0)).norm() < 1e-12)
+                .count()
+        };
+        for order in [2, 4, 6, 8] {
+            let band_centre = synthesize_ntf(order, 32.0, 2, 1.5, 0.0).unwrap();
+            let optimal = synthesize_ntf(order, 32.0, 1, 1.5, 0.0).unwrap();
+            assert_eq!(at_dc(&band_centre), 2, "order {order}");
+            assert_eq!(at_dc(&optimal), 0, "order {order}");
+        }
+        let h = synthesize_ntf(4, 32.0, 2, 1.5, 0.0).unwrap();
+        let theta = (5.0f64 / 7.0).sqrt() * PI / 32.0;
+        assert!(h
+            .zeros
+            .iter()
+            .any(|z| (z.arg() - theta).abs() < 1e-12 && (z.norm() - 1.0).abs() < 1e-12));
+    }
+
+    #[test]
     fn rms_gain_of_a_differentiator_is_the_closed_form() {
         // |1 − e^{−j2πf}|² = 4·sin²(πf): over f = 0.1, 0.175, 0.25 the RMS of those.
         let h = Zpk {
