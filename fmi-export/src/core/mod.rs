@@ -30,3 +30,5 @@ mod tests;
 mod tests_declarations;
 #[cfg(test)]
 mod tests_me;
+#[cfg(test)]
+mod tests_states;

@@ -1158,3 +1158,278 @@ fn output_derivatives_are_the_models_up_to_the_declared_order() {
         }
     }
 }
+
+/// Through Initialization Mode into Step Mode with the experiment `[start, stop]`.
+fn started(inst: &mut Instance<Model>, start: f64, stop: Option<f64>) {
+    let entered = match inst.version() {
+        FmiVersion::Fmi2 => {
+            assert_eq!(inst.setup_experiment(None, start, stop), Status::Ok);
+            inst.enter_initialization_mode()
+        }
+        FmiVersion::Fmi3 => inst.enter_initialization_mode_with(None, start, stop),
+    };
+    assert_eq!(entered, Status::Ok);
+    assert_eq!(inst.exit_initialization_mode(), Status::Ok);
+}
+
+/// The layer's tolerance on times, written out here: 1e-9 relative to the time compared with,
+/// and 1e-9 absolute below |t| = 1 (masters accumulate `t += h`, which drifts from `k·h` by
+/// rounding, by about an ulp of t per step).
+const TIME_TOL: f64 = 1e-9;
+
+#[test]
+fn a_communication_point_continues_the_last_step_within_the_tolerance_inclusive() {
+    for version in VERSIONS {
+        for (start, offset, continues) in [
+            // at t = 0 the tolerance is the absolute 1e-9, and a point exactly that far continues
+            (0.0, TIME_TOL, true),
+            (0.0, -TIME_TOL, true),
+            (0.0, 2.0 * TIME_TOL, false),
+            (0.0, -2.0 * TIME_TOL, false),
+            // at t = 1e6 it is 1e-9 · 1e6 = 1e-3: relative, not 1e-9 absolute
+            (1e6, 0.5e-3, true),
+            (1e6, -0.5e-3, true),
+            (1e6, 2e-3, false),
+        ] {
+            let (mut inst, log) = instance(version);
+            started(&mut inst, start, None);
+            let before = inst.save_state();
+            let t = start + offset;
+            let what = format!("{version:?}: a step from {t} after {start}");
+            if continues {
+                assert_eq!(inst.do_step(t, H), Status::Ok, "{what}");
+                assert_eq!(
+                    inst.time(),
+                    t + H,
+                    "{what}: the step starts where the master says"
+                );
+            } else {
+                assert_eq!(inst.do_step(t, H), Status::Error, "{what}");
+                assert_eq!(
+                    errors(&log),
+                    [format!(
+                        "{}: currentCommunicationPoint {} does not continue the last step, which ended at {}",
+                        inst.fname(Op::DoStep),
+                        crate::num(t),
+                        crate::num(start)
+                    )],
+                    "{what}"
+                );
+                assert_eq!(
+                    (inst.phase(), inst.save_state()),
+                    (Phase::StepComplete, before)
+                );
+            }
+        }
+    }
+}
+
+/// With a stopTime (`fmi2SetupExperiment` with stopTimeDefined, `fmi3EnterInitializationMode`
+/// with stopTimeDefined) no step may end after it: a step may end at it, or within the time
+/// tolerance after it (a master's accumulated time), never beyond; a refused step changes
+/// nothing.
+#[test]
+fn a_step_may_end_at_the_stop_time_or_within_the_tolerance_after_it_never_beyond() {
+    for version in VERSIONS {
+        let refusal = |inst: &Instance<Model>, t: f64, end: f64, stop: f64| {
+            format!(
+                "{}: the step [{}, {}] s ends after the stopTime {} s declared at {}; the instance is unchanged",
+                inst.fname(Op::DoStep),
+                crate::num(t),
+                crate::num(end),
+                crate::num(stop),
+                inst.fname(Op::SetupExperiment)
+            )
+        };
+        // Steps up to stopTime go; the one after it does not.
+        let (mut inst, log) = instance(version);
+        started(&mut inst, 0.0, Some(1.0));
+        assert_eq!(inst.do_step(0.0, 0.5), Status::Ok);
+        assert_eq!(
+            inst.do_step(0.5, 0.5),
+            Status::Ok,
+            "ends exactly at stopTime"
+        );
+        assert_eq!(inst.time(), 1.0);
+        let before = inst.save_state();
+        assert_eq!(inst.do_step(1.0, 0.5), Status::Error);
+        assert_eq!(errors(&log), [refusal(&inst, 1.0, 1.5, 1.0)]);
+        assert_eq!(
+            (inst.phase(), inst.save_state()),
+            (Phase::StepComplete, before)
+        );
+        // The tolerance after stopTime: 1e-9 · max(|stopTime|, 1), inclusive.
+        for (stop, h, goes) in [
+            // ends at stopTime + 1e-9 exactly (the same sum the layer forms)
+            (1.0, 1.0 + TIME_TOL, true),
+            (1.0, 1.0 + 2.0 * TIME_TOL, false),
+            (1.0, 1.5, false),
+            // relative: 1e-9 · 1e3 = 1e-6 after a stopTime of 1e3
+            (1e3, 1e3 + 0.5e-6, true),
+            (1e3, 1e3 + 2e-6, false),
+        ] {
+            let (mut inst, log) = instance(version);
+            started(&mut inst, 0.0, Some(stop));
+            let before = inst.save_state();
+            let what = format!("{version:?}: a step [0, {h}] with stopTime {stop}");
+            if goes {
+                assert_eq!(inst.do_step(0.0, h), Status::Ok, "{what}");
+                assert_eq!(inst.time(), h, "{what}");
+            } else {
+                assert_eq!(inst.do_step(0.0, h), Status::Error, "{what}");
+                assert_eq!(errors(&log), [refusal(&inst, 0.0, h, stop)], "{what}");
+                assert_eq!(inst.save_state(), before, "{what}");
+            }
+        }
+    }
+}
+
+#[test]
+fn outputs_and_calculated_parameters_read_in_initialization_mode_follow_the_parameters_set() {
+    // However many of them one call reads.
+    for version in VERSIONS {
+        let mut inst = instance(version).0;
+        drive(&mut inst, Phase::InitializationMode);
+        assert_eq!(inst.set_real(&[P], &[3.0]), Status::Ok);
+        let mut v = [f64::NAN; 2];
+        assert_eq!(inst.get_real(&[C, Y], &mut v), Status::Ok);
+        assert_eq!(v, [6.0, 0.0], "c = 2·p, y = 0 at the start");
+        assert_eq!(inst.set_real(&[P], &[4.0]), Status::Ok);
+        let mut v = [f64::NAN; 4];
+        assert_eq!(inst.get_real(&[Y, C, C, Y], &mut v), Status::Ok);
+        assert_eq!(v, [0.0, 8.0, 8.0, 0.0]);
+        assert_eq!(inst.model().calculations, 2, "once per change of p");
+    }
+}
+
+/// FMI 3.0 `fmi3GetFloat64` with arrays: the values in the order of the value references, N
+/// for each block port; `time` (the layer's value) wherever it is among them.
+#[test]
+fn a_get_with_block_ports_gives_each_value_in_its_place_time_among_them() {
+    let (mut inst, log) = instance(FmiVersion::Fmi3);
+    let time = independent_value_reference(VARIABLES);
+    assert_eq!(inst.set_uint64(&[SPS], &[3]), Status::Ok);
+    started(&mut inst, 0.5, None);
+    let u = [1.0, 2.0, 3.0];
+    assert_eq!(inst.set_real(&[U_BLOCK], &u), Status::Ok);
+    let h = 0.3;
+    assert_eq!(inst.do_step(0.5, h), Status::Ok);
+    let mut one = |vr: u32, n: usize| {
+        let mut v = vec![f64::NAN; n];
+        assert_eq!(inst.get_real(&[vr], &mut v), Status::Ok, "vr {vr}");
+        v
+    };
+    let t = one(time, 1);
+    assert_eq!(t, [0.5 + h], "time alone: the end of the last step");
+    let (p, c, ub, yb) = (one(P, 1), one(C, 1), one(U_BLOCK, 3), one(Y_BLOCK, 3));
+    assert_eq!((p[0], c[0], &ub[..]), (1.0, 2.0, &u[..]));
+    // y after sub-interval j: g·(h/N)·(u_0 + … + u_j), g = 2
+    for (j, y) in yb.iter().enumerate() {
+        let expected = 2.0 * (h / 3.0) * u[..=j].iter().sum::<f64>();
+        assert!(
+            (y - expected).abs() < 1e-15,
+            "y_block[{j}] = {y}, {expected}"
+        );
+    }
+    let vrs = [time, P, U_BLOCK, time, Y_BLOCK, C, time];
+    let mut all = [f64::NAN; 11];
+    assert_eq!(inst.get_real(&vrs, &mut all), Status::Ok);
+    let expected: Vec<f64> = [&t[..], &p[..], &ub[..], &t[..], &yb[..], &c[..], &t[..]].concat();
+    assert_eq!(all.to_vec(), expected);
+    // and without block ports
+    let mut v = [f64::NAN; 3];
+    assert_eq!(inst.get_real(&[time, C, time], &mut v), Status::Ok);
+    assert_eq!(v, [t[0], c[0], t[0]]);
+    assert!(errors(&log).is_empty(), "{:?}", errors(&log));
+}
+
+/// A set with block ports is all or nothing: any non-finite value refuses it (the first
+/// named), however many there are; the scalars among the blocks take the values in their
+/// places (tunable parameters through `tune`, between steps).
+#[test]
+fn a_set_with_block_ports_refuses_any_non_finite_value_and_takes_each_from_its_place() {
+    let (mut inst, log) = instance(FmiVersion::Fmi3);
+    assert_eq!(inst.set_uint64(&[SPS], &[3]), Status::Ok);
+    let f = inst.fname(Op::Set(Real));
+    let before = inst.save_state();
+    let (nan, inf) = (f64::NAN, f64::INFINITY);
+    for (vrs, values, named) in [
+        (
+            &[U_BLOCK][..],
+            &[nan, nan, nan][..],
+            "u_block[0]: must be finite, got NaN",
+        ),
+        (
+            &[U_BLOCK],
+            &[1.0, inf, -inf],
+            "u_block[1]: must be finite, got inf",
+        ),
+        (
+            &[G, U_BLOCK],
+            &[nan, 1.0, -inf, 2.0],
+            "g: must be finite, got NaN",
+        ),
+        (
+            &[P, U_BLOCK],
+            &[1.0, 1.0, 2.0, nan],
+            "u_block[2]: must be finite, got NaN",
+        ),
+    ] {
+        assert_eq!(inst.set_real(vrs, values), Status::Error, "{values:?}");
+        assert_eq!(errors(&log).last().unwrap(), &format!("{f}: {named}"));
+        assert_eq!(inst.save_state(), before, "{values:?}: nothing set");
+    }
+    let get = |inst: &mut Instance<Model>, vrs: &[u32], n: usize| {
+        let mut v = vec![f64::NAN; n];
+        assert_eq!(inst.get_real(vrs, &mut v), Status::Ok);
+        v
+    };
+    // Instantiated: the fixed p and the tunable g after a block
+    assert_eq!(
+        inst.set_real(&[U_BLOCK, P, G], &[1.0, 2.0, 3.0, 4.0, 5.0]),
+        Status::Ok
+    );
+    assert_eq!(
+        get(&mut inst, &[G, P, U_BLOCK], 5),
+        [5.0, 4.0, 1.0, 2.0, 3.0]
+    );
+    // between steps: g tuned, after the block
+    started(&mut inst, 0.0, None);
+    assert_eq!(
+        inst.set_real(&[U_BLOCK, G], &[1.5, 2.5, 3.5, 9.0]),
+        Status::Ok
+    );
+    assert_eq!(get(&mut inst, &[G, U_BLOCK], 4), [9.0, 1.5, 2.5, 3.5]);
+    assert_eq!(
+        inst.set_real(&[U_BLOCK, G], &[1.0, 1.0, 1.0, -1.0]),
+        Status::Error
+    );
+    assert_eq!(
+        errors(&log).last().unwrap(),
+        &format!("{f}: g: must be at least 0; the previous values stay in force")
+    );
+    assert_eq!(get(&mut inst, &[G, U_BLOCK], 4), [9.0, 1.5, 2.5, 3.5]);
+}
+
+#[test]
+fn samples_per_step_takes_its_declared_range_bounds_included() {
+    let (mut inst, log) = instance(FmiVersion::Fmi3);
+    for n in [1, 1000, 2] {
+        assert_eq!(inst.set_uint64(&[SPS], &[n]), Status::Ok, "{n}");
+        assert_eq!(inst.samples_per_step(), n);
+        let mut u = vec![f64::NAN; n as usize];
+        assert_eq!(inst.get_real(&[U_BLOCK], &mut u), Status::Ok);
+        assert!(
+            u.iter().all(|&x| x == 0.0),
+            "the input block takes u's value"
+        );
+    }
+    for n in [0, 1001] {
+        assert_eq!(inst.set_uint64(&[SPS], &[n]), Status::Error, "{n}");
+        assert_eq!(
+            errors(&log).last().unwrap(),
+            &format!("fmi3SetUInt64: samples_per_step: must be in [1, 1000], got {n}")
+        );
+        assert_eq!(inst.samples_per_step(), 2, "unchanged");
+    }
+}

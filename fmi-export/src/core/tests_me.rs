@@ -65,6 +65,8 @@ struct MeModel {
     x: [f64; 2],
     t: f64,
     y: f64,
+    /// The experiment's start as the last `set_time` was told it (`ctx.start_time`).
+    start_seen: Option<f64>,
 }
 
 impl CoSimModel for MeModel {
@@ -110,7 +112,8 @@ impl CoSimModel for MeModel {
             _ => 0.0,
         }
     }
-    fn set_time(&mut self, _ctx: &Context, t: f64) -> Result<(), String> {
+    fn set_time(&mut self, ctx: &Context, t: f64) -> Result<(), String> {
+        self.start_seen = Some(ctx.start_time);
         self.t = t;
         self.y = self.x[1] + t;
         Ok(())
@@ -920,5 +923,35 @@ fn a_cs_instance_takes_outputs_and_inputs_only() {
                 || last.ends_with("an unknown must be a Real output"),
             "{last}"
         );
+    }
+}
+
+/// The importer's solver sets the time, and the model sees the experiment's startTime with it
+/// (`ctx.start_time`, as in every hook): that of `fmi2SetupExperiment` or
+/// `fmi3EnterInitializationMode`, and after a reset that of the next experiment.
+#[test]
+fn set_time_gives_the_model_the_experiments_start_time() {
+    for version in VERSIONS {
+        let (mut inst, _) = me(version);
+        for (start, t) in [(2.5, 3.0), (-4.0, -3.75)] {
+            let entered = match version {
+                FmiVersion::Fmi2 => {
+                    assert_eq!(inst.setup_experiment(None, start, None), Status::Ok);
+                    inst.enter_initialization_mode()
+                }
+                FmiVersion::Fmi3 => inst.enter_initialization_mode_with(None, start, None),
+            };
+            assert_eq!(entered, Status::Ok);
+            assert_eq!(inst.exit_initialization_mode(), Status::Ok);
+            assert_eq!(inst.time(), start);
+            assert_eq!(inst.enter_continuous_time_mode(), Status::Ok);
+            assert_eq!(inst.set_time(t), Status::Ok);
+            assert_eq!(
+                (inst.time(), inst.model().start_seen),
+                (t, Some(start)),
+                "{version:?}"
+            );
+            assert_eq!(inst.reset(), Status::Ok);
+        }
     }
 }
