@@ -1433,3 +1433,36 @@ fn samples_per_step_takes_its_declared_range_bounds_included() {
         assert_eq!(inst.samples_per_step(), 2, "unchanged");
     }
 }
+
+/// A step whose end overflows (t and h finite, t + h not) is refused and changes nothing: the
+/// time stays finite, so the instance's state restores (a state with an infinite time is
+/// corrupt) and only the end of the last step continues it.
+#[test]
+fn a_step_whose_end_is_beyond_the_largest_finite_time_is_refused() {
+    for version in VERSIONS {
+        let (mut inst, log) = instance(version);
+        let t = 1.5e308;
+        started(&mut inst, t, None);
+        let before = inst.save_state();
+        assert_eq!(inst.do_step(t, 1e308), Status::Error);
+        assert_eq!(
+            errors(&log),
+            [format!(
+                "{}: the step [1.5e308, inf] s ends beyond the largest finite time; the instance is unchanged",
+                inst.fname(Op::DoStep)
+            )]
+        );
+        assert_eq!(
+            (inst.phase(), inst.save_state()),
+            (Phase::StepComplete, before)
+        );
+        // up to the largest finite time it goes, and the state restores
+        let h = f64::MAX - t;
+        assert_eq!(inst.do_step(t, h), Status::Ok);
+        assert_eq!(inst.time(), f64::MAX);
+        let saved = inst.save_state();
+        assert_eq!(inst.load_state(&saved), Ok(()));
+        // a point far from it does not continue it
+        assert_eq!(inst.do_step(0.0, H), Status::Error);
+    }
+}

@@ -132,6 +132,16 @@ impl<M: CoSimModel> Instance<M> {
                 crate::num(self.time)
             ));
         }
+        // t and h are finite, but their sum may overflow: the time stays finite (a state
+        // with an infinite time is corrupt, and every point would "continue" an infinite one).
+        if t + h == f64::INFINITY {
+            return self.error(&format!(
+                "{}: the step [{}, {}] s ends beyond the largest finite time; the instance is unchanged",
+                self.fname(Op::DoStep),
+                crate::num(t),
+                crate::num(t + h)
+            ));
+        }
         if let Some(stop) = self
             .stop_time
             .filter(|&stop| t + h > stop + TIME_TOLERANCE * stop.abs().max(1.0))
