@@ -1,8 +1,9 @@
 //! Unit tests of what the core derives from a model's declarations, on a model that declares
 //! what the other test models do not: no partial derivatives (each FMI 3.0 function names the
 //! capability it lacks), partials that are not finite, a `samples_per_step` starting above 1
-//! with an input block of its own start value, a variable only FMI 3.0 exposes, parameters
-//! bounded on both sides or on one, and the trace of calls (`logCalls`).
+//! (in Co-Simulation; Model Exchange keeps 1) with an input block of its own start value, a
+//! variable only FMI 3.0 exposes, parameters bounded on both sides or on one, and the trace of
+//! calls (`logCalls`).
 
 use super::*;
 use crate::{
@@ -132,6 +133,7 @@ impl<const PARTIALS: bool> CoSimModel for Probe<PARTIALS> {
         &["logStatusWarning", "logStatusError", "logCalls"];
     const BLOCKS: Blocks = BLOCKS;
     const PROVIDES_DIRECTIONAL_DERIVATIVE: bool = PARTIALS;
+    const MODEL_EXCHANGE: bool = true;
 
     fn new() -> Self {
         Probe {
@@ -300,10 +302,20 @@ fn block_ports_start_at_the_declared_size_and_input_start_in_fmi3_only() {
     assert_eq!(inst.samples_per_step(), N0);
     assert_eq!(inst.get_real(&[A_BLOCK], &mut a), Status::Ok);
     assert_eq!(a, [A0; N0 as usize]);
-    // FMI 2.0 has no block ports: one sample per step, whatever the FMI 3.0 start.
+    // FMI 2.0 has no block ports: one sample per step, whatever the FMI 3.0 start; Model
+    // Exchange keeps one element (and refuses more).
     let (inst, _) = probe::<true>(FmiVersion::Fmi2);
     assert_eq!(inst.samples_per_step(), 1);
     assert_eq!(inst.model().blocks.get(A_BLOCK).len(), 1);
+    let logger = Logger::new(None, Probe::<true>::LOG_CATEGORIES, false);
+    let mut me = Instance::<Probe<true>>::new(FmiVersion::Fmi3, Interface::ModelExchange, logger);
+    assert_eq!(me.samples_per_step(), 1);
+    assert_eq!(me.get_uint64(&[SPS], &mut n), Status::Ok);
+    assert_eq!(n, [1]);
+    assert_eq!(me.get_real(&[A_BLOCK], &mut a[..1]), Status::Ok);
+    assert_eq!(a[0], A0);
+    assert_eq!(me.reset(), Status::Ok);
+    assert_eq!(me.samples_per_step(), 1);
 }
 
 #[test]

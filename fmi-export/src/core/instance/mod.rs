@@ -184,9 +184,13 @@ impl<M: CoSimModel> Instance<M> {
         inst
     }
 
-    /// The start of `samples_per_step` (1 without block ports, so always 1 in FMI 2.0).
+    /// The start of `samples_per_step`: 1 without block ports (so always in FMI 2.0) and in
+    /// Model Exchange, where block ports keep one element.
     fn default_samples_per_step(&self) -> u64 {
-        self.blocks.samples_per_step.map_or(1, |p| p.start.max(1))
+        match self.interface {
+            Interface::ModelExchange => 1,
+            Interface::CoSimulation => self.blocks.samples_per_step.map_or(1, |p| p.start.max(1)),
+        }
     }
 
     /// Gives every block port `n` elements, input blocks filled with their scalars' values
