@@ -83,7 +83,9 @@ impl<M: CoSimModel> Instance<M> {
         let (time, start_time) = (r.f64()?, r.f64()?);
         if !(time.is_finite() && start_time.is_finite()) {
             return Err(format!(
-                "FMU state corrupt: time {time} s, start time {start_time} s (both must be finite)"
+                "FMU state corrupt: time {} s, start time {} s (both must be finite)",
+                crate::num(time),
+                crate::num(start_time)
             ));
         }
         let mut model = M::new();
