@@ -513,6 +513,38 @@ mod tests {
     }
 
     #[test]
+    fn the_branch_ends_at_the_first_zero_even_where_friction_lifts_the_slope_again() {
+        // dg/dσ = dT/dσ + B·2ω/P dips below zero past the breakdown slip and, with enough
+        // friction, rises above it again before standstill (dT/dσ → 0⁻): the branch ends at
+        // the first zero (found here on a grid of 10⁵ slips), not at the clip σ = 1.
+        let p = motor();
+        let first_zero = |c: &TorqueCurve| {
+            (1..=100_000)
+                .map(|k| k as f64 * 1e-5)
+                .find(|&s| c.load_slope(s) <= 0.0)
+        };
+        // At 150 Hz the breakdown slip is a third of 50 Hz's and dT/dσ has its minimum before
+        // standstill: B·2ω/P halfway between −min dT/dσ and −dT/dσ(1) dips and recovers.
+        let f = 150.0;
+        let bare = TorqueCurve::new(&MotorParams { b: 0.0, ..p }, 192.0, f);
+        let min = (1..=100_000)
+            .map(|k| bare.torque_slope(k as f64 * 1e-5))
+            .fold(f64::INFINITY, f64::min);
+        let at_standstill = bare.torque_slope(1.0);
+        assert!(
+            min < at_standstill && at_standstill < 0.0,
+            "{min} {at_standstill}"
+        );
+        let lift = -(min + at_standstill) / 2.0;
+        let b = lift * p.poles as f64 / (2.0 * 2.0 * PI * f);
+        let lifted = TorqueCurve::new(&MotorParams { b, ..p }, 192.0, f);
+        assert!(first_zero(&lifted).is_some() && lifted.load_slope(1.0) > 0.0);
+        let zero = first_zero(&lifted).unwrap();
+        let (_, (hi, hi_clip)) = lifted.stable_branch();
+        assert!(!hi_clip && hi <= zero && zero - hi < 1e-5, "{hi} vs {zero}");
+    }
+
+    #[test]
     fn generator_load_on_the_stable_branch() {
         let p = motor();
         let op = nonlinear_steady_state(&p, 192.0, 50.0, -20.0).unwrap();
