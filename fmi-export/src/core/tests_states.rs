@@ -404,6 +404,18 @@ fn a_state_saved_before_initialization_keeps_a_parameter_outside_its_bounds() {
                 )
             );
         }
+        // With k in its bounds, the Integer parameter is the one refused.
+        let (mut c, log) = keeper(version, Interface::CoSimulation);
+        assert_eq!(c.set_integer(&[M], &[6]), Status::Ok);
+        enter(&mut c, 0.0);
+        assert_eq!(c.exit_initialization_mode(), Status::Error);
+        assert_eq!(
+            log.borrow().last().unwrap().2,
+            format!(
+                "{}: m: must be in [1, 5], got 6",
+                c.fname(Op::ExitInitializationMode)
+            )
+        );
     }
 }
 
