@@ -489,6 +489,17 @@ mod tests {
             "{e}"
         );
         assert!(nonlinear_steady_state(&p, 192.0, 50.0, c.load_at(1.0) - 1e-9).is_ok());
+        // A supply whose torque overflows (k ∝ V²) is refused as such, not solved.
+        for v in [1e155, 1e200, f64::MAX] {
+            let e = nonlinear_steady_state(&p, v, 50.0, 1.0).unwrap_err();
+            assert!(
+                e.starts_with("start_voltage:") && e.contains("not finite"),
+                "{e}"
+            );
+        }
+        // the standstill torque itself is held (the branch's end is on it): slip 1
+        let op = nonlinear_steady_state(&p, 192.0, 50.0, c.load_at(1.0)).unwrap();
+        assert!((op.slip - 1.0).abs() < 1e-9, "{}", op.slip);
         let e = nonlinear_steady_state(&p, 192.0, 50.0, c.load_at(lo) - 1e-6).unwrap_err();
         assert!(
             e.starts_with("load_torque:") && e.contains("pull-out"),
