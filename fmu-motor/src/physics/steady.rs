@@ -500,6 +500,9 @@ mod tests {
         // the standstill torque itself is held (the branch's end is on it): slip 1
         let op = nonlinear_steady_state(&p, 192.0, 50.0, c.load_at(1.0)).unwrap();
         assert!((op.slip - 1.0).abs() < 1e-9, "{}", op.slip);
+        // the generating pull-out torque itself is held, at (about: g is flat there) its slip
+        let op = nonlinear_steady_state(&p, 192.0, 50.0, c.load_at(lo)).unwrap();
+        assert!((op.slip - lo).abs() < 1e-6, "{} vs {lo}", op.slip);
         let e = nonlinear_steady_state(&p, 192.0, 50.0, c.load_at(lo) - 1e-6).unwrap_err();
         assert!(
             e.starts_with("load_torque:") && e.contains("pull-out"),
