@@ -701,12 +701,30 @@ fn experiment_arguments_are_checked_all_or_nothing() {
             Phase::Instantiated,
             "a refused fmi3EnterInitializationMode does not enter"
         );
+        // A tolerance of 0 is none (refused); the smallest positive one is one.
+        let zero = match version {
+            FmiVersion::Fmi2 => inst.setup_experiment(Some(0.0), 0.0, None),
+            FmiVersion::Fmi3 => inst.enter_initialization_mode_with(Some(0.0), 0.0, None),
+        };
+        assert_eq!(zero, Status::Error);
+        assert_eq!(
+            errors(&log).last().unwrap(),
+            &format!("{f}: tolerance must be finite and > 0, got 0")
+        );
         // An experiment of no length is one: stopTime = startTime is accepted.
         let accepted = match version {
             FmiVersion::Fmi2 => inst.setup_experiment(None, 1.0, Some(1.0)),
             FmiVersion::Fmi3 => inst.enter_initialization_mode_with(None, 1.0, Some(1.0)),
         };
         assert_eq!(accepted, Status::Ok);
+        let (mut inst, _) = instance(version);
+        let smallest = match version {
+            FmiVersion::Fmi2 => inst.setup_experiment(Some(f64::MIN_POSITIVE), 0.0, None),
+            FmiVersion::Fmi3 => {
+                inst.enter_initialization_mode_with(Some(f64::MIN_POSITIVE), 0.0, None)
+            }
+        };
+        assert_eq!(smallest, Status::Ok);
     }
 }
 
