@@ -78,4 +78,18 @@ mod tests {
         );
         std::fs::remove_dir_all(&target).unwrap();
     }
+
+    #[test]
+    fn the_library_is_the_built_one_of_the_workspace() {
+        // the workspace's target/ (beside its Cargo.toml), and an FMU's library that is there
+        // after scripts/build-fmus (which every C-ABI test needs)
+        assert!(target_dir().ends_with("target"));
+        assert!(target_dir().parent().unwrap().join("Cargo.toml").is_file());
+        let p = release_library("fmu_pwm");
+        assert!(
+            p.is_file() && p.ends_with(library_file_name("fmu_pwm")),
+            "{}",
+            p.display()
+        );
+    }
 }
