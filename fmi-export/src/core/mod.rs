@@ -25,6 +25,8 @@ pub use machine::{FmiVersion, Interface, Op, Phase, Phases, StatusFn};
 pub use model_exchange::EventInfo;
 
 #[cfg(test)]
+mod test_support;
+#[cfg(test)]
 mod tests;
 #[cfg(test)]
 mod tests_declarations;

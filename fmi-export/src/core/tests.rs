@@ -5,13 +5,12 @@
 //! warnings, and FMU state (also across versions).
 
 use super::machine::{allowed, OPS, VERSIONS};
+use super::test_support::{enter_initialization, recorded, Log};
 use super::*;
 use crate::{
     BlockPort, BlockPorts, Blocks, Causality, CoSimModel, Context, Start, StateReader, StateWriter,
     StructuralParameter, VarType, Variability, Variable,
 };
-use std::cell::RefCell;
-use std::rc::Rc;
 
 const fn var(
     name: &'static str,
@@ -287,21 +286,8 @@ impl CoSimModel for Model {
     }
 }
 
-type Log = Rc<RefCell<Vec<(Status, String, String)>>>;
-
 fn instance(version: FmiVersion) -> (Instance<Model>, Log) {
-    let log: Log = Rc::default();
-    let l = log.clone();
-    let sink: Sink =
-        std::rc::Rc::new(move |s, c, m| l.borrow_mut().push((s, c.to_string(), m.to_string())));
-    (
-        Instance::new(
-            version,
-            Interface::CoSimulation,
-            Logger::new(Some(sink), Model::LOG_CATEGORIES, false),
-        ),
-        log,
-    )
+    recorded(version, Interface::CoSimulation)
 }
 
 fn errors(log: &Log) -> Vec<String> {
@@ -315,13 +301,7 @@ fn errors(log: &Log) -> Vec<String> {
 const H: f64 = 0.1;
 
 fn enter(inst: &mut Instance<Model>) -> Status {
-    match inst.version() {
-        FmiVersion::Fmi2 => {
-            assert_eq!(inst.setup_experiment(None, 0.0, None), Status::Ok);
-            inst.enter_initialization_mode()
-        }
-        FmiVersion::Fmi3 => inst.enter_initialization_mode_with(None, 0.0, None),
-    }
+    enter_initialization(inst, 0.0)
 }
 
 /// The phases a Co-Simulation instance can be in (Event and Continuous-Time Mode are Model

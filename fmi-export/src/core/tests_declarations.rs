@@ -5,13 +5,12 @@
 //! variable only FMI 3.0 exposes, parameters bounded on both sides or on one, and the trace of
 //! calls (`logCalls`).
 
+use super::test_support::{enter_initialization, recorded, Log};
 use super::*;
 use crate::{
     BlockPort, BlockPorts, Blocks, Causality, CoSimModel, Context, Start, StateReader, StateWriter,
     StructuralParameter, VarType, Variability, Variable,
 };
-use std::cell::RefCell;
-use std::rc::Rc;
 
 const fn real(
     name: &'static str,
@@ -187,15 +186,8 @@ impl<const PARTIALS: bool> CoSimModel for Probe<PARTIALS> {
     }
 }
 
-type Log = Rc<RefCell<Vec<(Status, String, String)>>>;
-
 fn probe<const PARTIALS: bool>(version: FmiVersion) -> (Instance<Probe<PARTIALS>>, Log) {
-    let log: Log = Rc::default();
-    let l = log.clone();
-    let sink: Sink =
-        std::rc::Rc::new(move |s, c, m| l.borrow_mut().push((s, c.to_string(), m.to_string())));
-    let logger = Logger::new(Some(sink), Probe::<PARTIALS>::LOG_CATEGORIES, false);
-    (Instance::new(version, Interface::CoSimulation, logger), log)
+    recorded(version, Interface::CoSimulation)
 }
 
 fn last_message(log: &Log) -> String {
@@ -205,14 +197,7 @@ fn last_message(log: &Log) -> String {
 fn initialized<const PARTIALS: bool>(version: FmiVersion) -> (Instance<Probe<PARTIALS>>, Log) {
     let (mut inst, log) = probe::<PARTIALS>(version);
     assert_eq!(inst.set_real(&[LO, HI], &[1.0, -1.0]), Status::Ok);
-    let entered = match version {
-        FmiVersion::Fmi2 => {
-            assert_eq!(inst.setup_experiment(None, 0.0, None), Status::Ok);
-            inst.enter_initialization_mode()
-        }
-        FmiVersion::Fmi3 => inst.enter_initialization_mode_with(None, 0.0, None),
-    };
-    assert_eq!(entered, Status::Ok);
+    assert_eq!(enter_initialization(&mut inst, 0.0), Status::Ok);
     assert_eq!(inst.exit_initialization_mode(), Status::Ok);
     (inst, log)
 }
@@ -369,14 +354,7 @@ fn a_parameter_outside_its_bounds_is_refused_naming_them() {
         for (vr, x, message) in cases {
             let (mut inst, log) = probe::<true>(version);
             assert_eq!(inst.set_real(&[LO, HI, vr], &[1.0, -1.0, x]), Status::Ok);
-            let entered = match version {
-                FmiVersion::Fmi2 => {
-                    assert_eq!(inst.setup_experiment(None, 0.0, None), Status::Ok);
-                    inst.enter_initialization_mode()
-                }
-                FmiVersion::Fmi3 => inst.enter_initialization_mode_with(None, 0.0, None),
-            };
-            assert_eq!(entered, Status::Ok);
+            assert_eq!(enter_initialization(&mut inst, 0.0), Status::Ok);
             assert_eq!(inst.exit_initialization_mode(), Status::Error);
             let f = inst.fname(Op::ExitInitializationMode);
             assert_eq!(last_message(&log), format!("{f}: {message}"));

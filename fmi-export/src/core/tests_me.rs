@@ -5,13 +5,12 @@
 //! vector's checks, and FMU states that do not cross interfaces.
 
 use super::machine::{allowed, OPS, VERSIONS};
+use super::test_support::{enter_initialization, recorded, Log};
 use super::*;
 use crate::{
     Causality, CoSimModel, Context, ContinuousState, Start, StateReader, StateWriter, VarType,
     Variability, Variable,
 };
-use std::cell::RefCell;
-use std::rc::Rc;
 
 const fn var(
     name: &'static str,
@@ -175,21 +174,8 @@ impl CoSimModel for MeModel {
     }
 }
 
-type Log = Rc<RefCell<Vec<(Status, String, String)>>>;
-
 fn instance(version: FmiVersion, interface: Interface) -> (Instance<MeModel>, Log) {
-    let log: Log = Rc::default();
-    let l = log.clone();
-    let sink: Sink =
-        std::rc::Rc::new(move |s, c, m| l.borrow_mut().push((s, c.to_string(), m.to_string())));
-    (
-        Instance::new(
-            version,
-            interface,
-            Logger::new(Some(sink), MeModel::LOG_CATEGORIES, false),
-        ),
-        log,
-    )
+    recorded(version, interface)
 }
 
 fn me(version: FmiVersion) -> (Instance<MeModel>, Log) {
@@ -197,13 +183,7 @@ fn me(version: FmiVersion) -> (Instance<MeModel>, Log) {
 }
 
 fn enter(inst: &mut Instance<MeModel>) -> Status {
-    match inst.version() {
-        FmiVersion::Fmi2 => {
-            assert_eq!(inst.setup_experiment(None, 0.0, None), Status::Ok);
-            inst.enter_initialization_mode()
-        }
-        FmiVersion::Fmi3 => inst.enter_initialization_mode_with(None, 0.0, None),
-    }
+    enter_initialization(inst, 0.0)
 }
 
 /// The phases a Model Exchange instance can be in (Configuration Mode: FMI 3.0, from

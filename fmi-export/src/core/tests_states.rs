@@ -7,13 +7,12 @@
 
 use super::machine::VERSIONS;
 use super::state;
+use super::test_support::{enter_initialization, recorded, Log};
 use super::*;
 use crate::{
     BlockPort, BlockPorts, Blocks, Causality, CoSimModel, Context, Start, StateReader, StateWriter,
     StructuralParameter, VarType, Variability, Variable,
 };
-use std::cell::RefCell;
-use std::rc::Rc;
 
 const U: u32 = 0;
 /// A Real parameter in [0, 10].
@@ -174,26 +173,12 @@ impl CoSimModel for Keeper {
     }
 }
 
-type Log = Rc<RefCell<Vec<(Status, String, String)>>>;
-
 fn keeper(version: FmiVersion, interface: Interface) -> (Instance<Keeper>, Log) {
-    let log: Log = Rc::default();
-    let l = log.clone();
-    let sink: Sink =
-        std::rc::Rc::new(move |s, c, m| l.borrow_mut().push((s, c.to_string(), m.to_string())));
-    let logger = Logger::new(Some(sink), Keeper::LOG_CATEGORIES, false);
-    (Instance::new(version, interface, logger), log)
+    recorded(version, interface)
 }
 
 fn enter(inst: &mut Instance<Keeper>, start: f64) {
-    let entered = match inst.version() {
-        FmiVersion::Fmi2 => {
-            assert_eq!(inst.setup_experiment(None, start, None), Status::Ok);
-            inst.enter_initialization_mode()
-        }
-        FmiVersion::Fmi3 => inst.enter_initialization_mode_with(None, start, None),
-    };
-    assert_eq!(entered, Status::Ok);
+    assert_eq!(enter_initialization(inst, start), Status::Ok);
 }
 
 /// What `save_state` writes, field by field: the layer's fields, every variable in the
