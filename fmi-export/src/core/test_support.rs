@@ -1,8 +1,8 @@
-//! What the core's unit tests share: an instance whose logger records every message, and the
-//! way into Initialization Mode in either version.
+//! What the core's unit tests share: their models' variables, an instance whose logger records
+//! every message, and the way into Initialization Mode in either version.
 
 use super::*;
-use crate::CoSimModel;
+use crate::{Causality, CoSimModel, Start, VarType, Variability, Variable};
 use std::cell::RefCell;
 use std::rc::Rc;
 
@@ -31,5 +31,26 @@ pub(super) fn enter_initialization<M: CoSimModel>(inst: &mut Instance<M>, start:
             inst.enter_initialization_mode()
         }
         FmiVersion::Fmi3 => inst.enter_initialization_mode_with(None, start, None),
+    }
+}
+
+/// A variable of a test model, unbounded.
+pub(super) const fn variable(
+    name: &'static str,
+    vr: u32,
+    ty: VarType,
+    causality: Causality,
+    variability: Variability,
+    start: Option<Start>,
+) -> Variable {
+    Variable {
+        name,
+        vr,
+        ty,
+        causality,
+        variability,
+        start,
+        min: None,
+        max: None,
     }
 }

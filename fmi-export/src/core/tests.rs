@@ -12,25 +12,7 @@ use crate::{
     StructuralParameter, VarType, Variability, Variable,
 };
 
-const fn var(
-    name: &'static str,
-    vr: u32,
-    ty: VarType,
-    causality: Causality,
-    variability: Variability,
-    start: Option<Start>,
-) -> Variable {
-    Variable {
-        name,
-        vr,
-        ty,
-        causality,
-        variability,
-        start,
-        min: None,
-        max: None,
-    }
-}
+use super::test_support::variable as var;
 
 use Causality::*;
 use VarType::{Boolean, Integer, Real};

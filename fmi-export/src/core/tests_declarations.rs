@@ -5,7 +5,7 @@
 //! variable only FMI 3.0 exposes, parameters bounded on both sides or on one, and the trace of
 //! calls (`logCalls`).
 
-use super::test_support::{enter_initialization, recorded, Log};
+use super::test_support::{enter_initialization, recorded, variable, Log};
 use super::*;
 use crate::{
     BlockPort, BlockPorts, Blocks, Causality, CoSimModel, Context, Start, StateReader, StateWriter,
@@ -23,16 +23,7 @@ const fn real(
         Some(x) => Some(Start::Real(x)),
         None => None,
     };
-    Variable {
-        name,
-        vr,
-        ty: VarType::Real,
-        causality,
-        variability,
-        start,
-        min: None,
-        max: None,
-    }
+    variable(name, vr, VarType::Real, causality, variability, start)
 }
 
 const U: u32 = 0;

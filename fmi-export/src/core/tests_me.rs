@@ -5,7 +5,7 @@
 //! vector's checks, and FMU states that do not cross interfaces.
 
 use super::machine::{allowed, OPS, VERSIONS};
-use super::test_support::{enter_initialization, recorded, Log};
+use super::test_support::{enter_initialization, recorded, variable, Log};
 use super::*;
 use crate::{
     Causality, CoSimModel, Context, ContinuousState, Start, StateReader, StateWriter, VarType,
@@ -19,16 +19,7 @@ const fn var(
     variability: Variability,
     start: Option<Start>,
 ) -> Variable {
-    Variable {
-        name,
-        vr,
-        ty: VarType::Real,
-        causality,
-        variability,
-        start,
-        min: None,
-        max: None,
-    }
+    variable(name, vr, VarType::Real, causality, variability, start)
 }
 
 use Causality::*;

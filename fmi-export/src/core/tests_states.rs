@@ -7,7 +7,7 @@
 
 use super::machine::VERSIONS;
 use super::state;
-use super::test_support::{enter_initialization, recorded, Log};
+use super::test_support::{enter_initialization, recorded, variable, Log};
 use super::*;
 use crate::{
     BlockPort, BlockPorts, Blocks, Causality, CoSimModel, Context, Start, StateReader, StateWriter,
@@ -38,20 +38,12 @@ const fn var(
         Causality::Parameter => Variability::Fixed,
         _ => Variability::Continuous,
     };
-    let (min, max) = match bounds {
-        Some((lo, hi)) => (Some(lo), Some(hi)),
-        None => (None, None),
-    };
-    Variable {
-        name,
-        vr,
-        ty,
-        causality,
-        variability,
-        start,
-        min,
-        max,
+    let mut v = variable(name, vr, ty, causality, variability, start);
+    if let Some((lo, hi)) = bounds {
+        v.min = Some(lo);
+        v.max = Some(hi);
     }
+    v
 }
 
 const VARIABLES: &[Variable] = &[
