@@ -708,6 +708,57 @@ mod tests {
             .any(|z| (z.arg() - theta).abs() < 1e-12 && (z.norm() - 1.0).abs() < 1e-12));
     }
 
+    /// DELSIG's poles as pydsm (its Python port) computes them, pydsm.delsig.synthesizeNTF
+    /// printed to 15 decimals: (order, OSR, opt, H_inf) → the poles, conjugates by increasing
+    /// real part.
+    const DELSIG_POLES: [((usize, f64, i32, f64), &[(f64, f64)]); 3] = [
+        (
+            (5, 32.0, 1, 1.5),
+            &[
+                (0.777767075773049, 0.0),
+                (0.806556961971758, 0.119822708636247),
+                (0.898070982508739, 0.219819386607894),
+            ],
+        ),
+        (
+            (4, 64.0, 0, 1.5),
+            &[
+                (0.746276461128257, 0.088038047000539),
+                (0.850960373421146, 0.250879119771926),
+            ],
+        ),
+        (
+            (3, 16.0, 2, 2.0),
+            &[
+                (0.507087154927278, 0.0),
+                (0.576153167474171, 0.393126631927876),
+            ],
+        ),
+    ];
+
+    #[test]
+    fn the_poles_are_delsigs() {
+        // The secant iteration on the Butterworth-like pole parameter follows DELSIG step for
+        // step; each pole (with its conjugate) within 1e-12 of pydsm's.
+        for ((order, osr, opt, h_inf), expected) in DELSIG_POLES {
+            let h = synthesize_ntf(order, osr, opt, h_inf, 0.0).unwrap();
+            assert_eq!(h.poles.len(), order);
+            for &(re, im) in expected {
+                for p in [C64::new(re, im), C64::new(re, -im)] {
+                    let d = h
+                        .poles
+                        .iter()
+                        .map(|q| (q - p).norm())
+                        .fold(f64::INFINITY, f64::min);
+                    assert!(
+                        d < 1e-12,
+                        "{order}/{osr}/{opt}: {p} is {d} from the nearest pole"
+                    );
+                }
+            }
+        }
+    }
+
     #[test]
     fn rms_gain_of_a_differentiator_is_the_closed_form() {
         // |1 − e^{−j2πf}|² = 4·sin²(πf): over f = 0.1, 0.175, 0.25 the RMS of those.
