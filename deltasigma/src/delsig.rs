@@ -711,7 +711,10 @@ mod tests {
     /// DELSIG's poles as pydsm (its Python port) computes them, pydsm.delsig.synthesizeNTF
     /// printed to 15 decimals: (order, OSR, opt, H_inf) → the poles, conjugates by increasing
     /// real part.
-    const DELSIG_POLES: [((usize, f64, i32, f64), &[(f64, f64)]); 3] = [
+    type Design = (usize, f64, i32, f64);
+    /// (re, im) of a pole in the upper half plane (its conjugate implied).
+    type Poles = &'static [(f64, f64)];
+    const DELSIG_POLES: [(Design, Poles); 3] = [
         (
             (5, 32.0, 1, 1.5),
             &[
