@@ -763,6 +763,27 @@ mod tests {
     }
 
     #[test]
+    fn zeros_spread_past_h_inf_name_the_osr_and_their_reach() {
+        // At OSR 1 the band is [0, π]: order 4's optimal zeros e^{±j·0.34π}, e^{±j·0.86π}
+        // leave |NTF(−1)| at most ∏|1 + zᵢ| (poles at 0) ≈ 0.55, below H_inf = 1.5.
+        let zeros: Vec<C64> = ds_optzeros(4, 1)
+            .unwrap()
+            .iter()
+            .map(|x| C64::from_polar(1.0, x * PI))
+            .collect();
+        let reach: f64 = zeros.iter().map(|z| (1.0 + z).norm()).product();
+        assert!(reach < 1.5);
+        let e = synthesize_ntf(4, 1.0, 1, 1.5, 0.0).unwrap_err();
+        assert!(e.starts_with("osr: too low for order 4"), "{e}");
+        assert!(
+            e.contains(&format!("at most {reach:.4} whatever the poles")),
+            "{e}"
+        );
+        // Reachable at OSR 8 with the same order and bound.
+        assert!(synthesize_ntf(4, 8.0, 1, 1.5, 0.0).is_ok());
+    }
+
+    #[test]
     fn rms_gain_of_a_differentiator_is_the_closed_form() {
         // |1 − e^{−j2πf}|² = 4·sin²(πf): over f = 0.1, 0.175, 0.25 the RMS of those.
         let h = Zpk {
