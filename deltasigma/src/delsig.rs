@@ -784,6 +784,27 @@ mod tests {
     }
 
     #[test]
+    fn nelder_mead_finds_a_quadratics_minimum_inside_the_box_and_on_its_edge() {
+        // f = (x − c)ᵀ A (x − c), A positive definite: the minimum c inside [0, 1]², to the
+        // simplex's own tolerance; a separable one centred outside, at (1.2, 0.4): (1, 0.4).
+        let inside = |x: &[f64]| {
+            let (a, b) = (x[0] - 0.3, x[1] - 0.7);
+            a * a + 2.0 * b * b + 0.5 * a * b
+        };
+        let x = nelder_mead_box(inside, &[0.5, 0.5], 0.0, 1.0);
+        assert!(
+            (x[0] - 0.3).abs() < 1e-9 && (x[1] - 0.7).abs() < 1e-9,
+            "{x:?}"
+        );
+        let outside = |x: &[f64]| (x[0] - 1.2).powi(2) + (x[1] - 0.4).powi(2);
+        let x = nelder_mead_box(outside, &[0.98, 0.9], 0.0, 1.0);
+        assert!(x[0] == 1.0 && (x[1] - 0.4).abs() < 1e-9, "{x:?}");
+        // one variable, from the upper bound (its first step goes down)
+        let x = nelder_mead_box(|x: &[f64]| (x[0] - 0.25).powi(2), &[1.0], 0.0, 1.0);
+        assert!((x[0] - 0.25).abs() < 1e-9, "{x:?}");
+    }
+
+    #[test]
     fn rms_gain_of_a_differentiator_is_the_closed_form() {
         // |1 − e^{−j2πf}|² = 4·sin²(πf): over f = 0.1, 0.175, 0.25 the RMS of those.
         let h = Zpk {
