@@ -159,3 +159,128 @@ impl DesignInputs {
         self.method.design(&self.ctx)
     }
 }
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use crate::tf::C64;
+
+    #[test]
+    fn a_slip_is_in_the_half_open_unit_interval() {
+        for s in [f64::MIN_POSITIVE, 0.2, 1.0] {
+            assert_eq!(check_slip("design_slip", s), Ok(()), "{s}");
+        }
+        for (s, shown) in [
+            (0.0, "0"),
+            (-0.1, "-0.1"),
+            (1.0 + 1e-15, "1.000000000000001"),
+            (f64::NAN, "NaN"),
+        ] {
+            assert_eq!(
+                check_slip("design_slip", s),
+                Err(format!("design_slip: must be in (0, 1], got {shown}"))
+            );
+        }
+    }
+
+    #[test]
+    fn the_context_gives_the_motor_it_holds_and_refuses_a_bad_one_by_name() {
+        let mut ctx = DesignContext {
+            motor: [1.0, 0.8, 0.2, 0.21, 0.19],
+            ..DesignContext::default()
+        };
+        let m = ctx.motor().unwrap();
+        assert_eq!([m.rs, m.rr, m.ls, m.lr, m.lm], ctx.motor);
+        ctx.motor[1] = -0.8;
+        assert!(ctx.motor().unwrap_err().starts_with("motor_Rr:"));
+    }
+
+    #[test]
+    fn methods_are_named_as_the_fmus_selector() {
+        let delsig = Method::Delsig(Delsig {
+            order: 4,
+            osr: 32.0,
+            opt: 1,
+        });
+        let fir = Method::MotorFir(MotorFir {
+            fir_order: 8,
+            design_slip: 0.2,
+            fir_band_zero: false,
+        });
+        let custom = Method::Custom(Custom {
+            ntf_custom: String::new(),
+        });
+        assert_eq!(
+            [delsig.name(), fir.name(), custom.name()],
+            ["delsig", "motor_fir", "custom"]
+        );
+        assert!(delsig.summary().contains("order 4") && fir.summary().contains("fir_order 8"));
+    }
+
+    fn ntf_with_pole(r: f64) -> Ntf {
+        Ntf {
+            b: vec![1.0, -1.0],
+            a: vec![1.0, -r],
+            zeros: vec![C64::new(1.0, 0.0)],
+            poles: vec![C64::new(r, 0.0)],
+        }
+    }
+
+    #[test]
+    fn a_delivered_ntf_is_checked_against_the_request_by_method() {
+        let ctx = DesignContext {
+            h_inf: 1.5,
+            ..DesignContext::default()
+        };
+        let inputs = |method| DesignInputs {
+            ctx: ctx.clone(),
+            method,
+        };
+        let delsig = inputs(Method::Delsig(Delsig {
+            order: 4,
+            osr: 32.0,
+            opt: 1,
+        }));
+        let fir = inputs(Method::MotorFir(MotorFir {
+            fir_order: 8,
+            design_slip: 0.2,
+            fir_band_zero: false,
+        }));
+        let custom = inputs(Method::Custom(Custom {
+            ntf_custom: String::new(),
+        }));
+        let (stable, unstable) = (ntf_with_pole(0.5), ntf_with_pole(1.0));
+        // unstable (|p| = 1) or a peak that is not finite: an error naming the method's parameter
+        for (d, param) in [(&delsig, "h_inf"), (&fir, "h_inf"), (&custom, "ntf_custom")] {
+            let e = d.check(&unstable, 1.2).unwrap_err();
+            assert!(
+                e.starts_with(&format!(
+                    "{param}: the {} design is unstable",
+                    d.method.name()
+                )),
+                "{e}"
+            );
+            assert!(d.check(&stable, f64::NAN).unwrap_err().starts_with(param));
+            assert!(d.check(&stable, f64::INFINITY).is_err());
+        }
+        // within h_inf·(1 + 1e-5): fine for all; above it: a custom NTF is the request itself,
+        // DELSIG's design is delivered with a warning, the FIR design refused
+        let edge = 1.5 * (1.0 + H_INF_TOLERANCE);
+        for d in [&delsig, &fir, &custom] {
+            assert_eq!(d.check(&stable, edge), Ok(None));
+        }
+        let above = 1.5 * (1.0 + 2.0 * H_INF_TOLERANCE);
+        assert_eq!(custom.check(&stable, above), Ok(None));
+        let w = delsig.check(&stable, above).unwrap().unwrap();
+        assert!(
+            w.starts_with(
+                "h_inf: DELSIG's synthesizeNTF(order 4, osr 32, opt 1) returns an NTF of peak gain"
+            ),
+            "{w}"
+        );
+        assert!(fir
+            .check(&stable, above)
+            .unwrap_err()
+            .starts_with("h_inf: the motor_fir design reached a peak gain"));
+    }
+}
