@@ -122,50 +122,86 @@ pub fn synthesize_ntf(
         ));
     }
 
-    let dw = PI / osr;
-    // Zero angles in radians (DELSIG: z = dw·ds_optzeros(order, 1 + rem(opt − 1, 2))).
-    let angles: Vec<f64> = if opt == 0 {
-        vec![0.0; order]
+    let zeros = initial_zeros(order, osr, opt)?;
+    let x0 = band_edge_units(&zeros, osr);
+    let (zeros, poles) = if opt < 3 || x0.is_empty() {
+        let poles = hinf_poles(order, &zeros, h_inf)?;
+        (zeros, poles)
     } else {
-        let tbl = ds_optzeros(order, 1 + (opt - 1) % 2)
-            .ok_or_else(|| format!("order: no optimal zeros for order {order}"))?;
-        tbl.iter().map(|v| v * dw).collect()
+        let fit = fit_poles_and_zeros(order, osr, h_inf, zeros, x0, OPT_ROUNDS)?;
+        (fit.ntf.zeros, fit.ntf.poles)
     };
-    let mut zeros: Vec<C64> = angles.iter().map(|&t| C64::from_polar(1.0, t)).collect();
-    // Optimization variables: the positive-frequency zeros in units of the band edge.
-    let mut x0: Vec<f64> = zeros
-        .iter()
-        .filter(|z| z.arg() > 0.0)
-        .map(|z| z.arg() * osr / PI)
-        .collect();
-
-    let mut poles;
-    let mut rounds = OPT_ROUNDS;
-    loop {
-        poles = hinf_poles(order, &zeros, h_inf)?;
-        if opt < 3 || x0.is_empty() {
-            break;
-        }
-        let obj = InBandObjective::new(&poles, osr, order);
-        let x = nelder_mead_box(|x| obj.db(x), &x0, 0.0, 1.0);
-        zeros = zeros_from_x(&x, osr, order);
-        x0 = x;
-        let ntf = Zpk {
-            zeros: zeros.clone(),
-            poles: poles.clone(),
-        };
-        if (ntf.eval(C64::new(-1.0, 0.0)).re - h_inf).abs() < FTOL {
-            break;
-        }
-        rounds -= 1;
-        if rounds == 0 {
-            break;
-        }
-    }
     Ok(Zpk {
         zeros: cplxpair(zeros),
         poles: cplxpair(poles),
     })
+}
+
+/// The zeros the design starts from: DELSIG's z = e^{±j·dw·ds_optzeros(order, 1 + rem(opt − 1,
+/// 2))}, dw = π/OSR, or all at z = 1 for opt = 0.
+fn initial_zeros(order: usize, osr: f64, opt: i32) -> Result<Vec<C64>, String> {
+    if opt == 0 {
+        return Ok(vec![C64::new(1.0, 0.0); order]);
+    }
+    let tbl = ds_optzeros(order, 1 + (opt - 1) % 2)
+        .ok_or_else(|| format!("order: no optimal zeros for order {order}"))?;
+    let dw = PI / osr;
+    Ok(tbl.iter().map(|v| C64::from_polar(1.0, v * dw)).collect())
+}
+
+/// The optimization variables of the zeros: the positive-frequency ones in units of the band
+/// edge π/OSR.
+fn band_edge_units(zeros: &[C64], osr: f64) -> Vec<f64> {
+    zeros
+        .iter()
+        .filter(|z| z.arg() > 0.0)
+        .map(|z| z.arg() * osr / PI)
+        .collect()
+}
+
+/// The outcome of DELSIG's opt = 3 alternation: the last zeros with the poles fitted to the
+/// zeros before them, and how many zero optimizations it ran.
+struct Alternation {
+    ntf: Zpk,
+    #[cfg_attr(
+        not(test),
+        allow(dead_code, reason = "read by the tests of the stopping rule")
+    )]
+    rounds: usize,
+}
+
+/// DELSIG's opt = 3 alternation: fit the poles to the zeros (NTF(−1) = H_inf), optimize the
+/// zeros for minimum in-band gain under those poles, and again, until the new zeros with the
+/// old poles still meet H_inf to FTOL or `max_rounds` optimizations have run.
+fn fit_poles_and_zeros(
+    order: usize,
+    osr: f64,
+    h_inf: f64,
+    mut zeros: Vec<C64>,
+    mut x0: Vec<f64>,
+    max_rounds: usize,
+) -> Result<Alternation, String> {
+    let mut rounds = 0;
+    loop {
+        let poles = hinf_poles(order, &zeros, h_inf)?;
+        let obj = InBandObjective::new(&poles, osr, order);
+        let x = nelder_mead_box(|x| obj.db(x), &x0, 0.0, 1.0);
+        zeros = zeros_from_x(&x, osr, order);
+        x0 = x;
+        rounds += 1;
+        let ntf = Zpk {
+            zeros: zeros.clone(),
+            poles,
+        };
+        if meets_h_inf(&ntf, h_inf) || rounds == max_rounds {
+            return Ok(Alternation { ntf, rounds });
+        }
+    }
+}
+
+/// Whether Re NTF(−1) is H_inf to DELSIG's tolerance.
+fn meets_h_inf(ntf: &Zpk, h_inf: f64) -> bool {
+    (ntf.eval(C64::new(-1.0, 0.0)).re - h_inf).abs() < FTOL
 }
 
 /// DELSIG's zero vector from the optimization variables: pairs e^{±jπx/OSR}, padded with
@@ -504,6 +540,50 @@ mod tests {
         let g1 = rms_gain(&h1, 0.0, 0.5 / 1000.0, RMS_POINTS);
         let g3 = rms_gain(&h3, 0.0, 0.5 / 1000.0, RMS_POINTS);
         assert!(g3 <= g1 * (1.0 + 1e-12), "opt3 {g3} vs opt1 {g1}");
+    }
+
+    /// The opt = 3 alternation for order 3 at OSR 32 from the optimal zeros, capped at
+    /// `max_rounds` zero optimizations.
+    fn alternation(h_inf: f64, max_rounds: usize) -> Alternation {
+        let zeros = initial_zeros(3, 32.0, 3).unwrap();
+        let x0 = band_edge_units(&zeros, 32.0);
+        fit_poles_and_zeros(3, 32.0, h_inf, zeros, x0, max_rounds).unwrap()
+    }
+
+    fn meets(a: &Alternation, h_inf: f64) -> bool {
+        meets_h_inf(&a.ntf, h_inf)
+    }
+
+    #[test]
+    fn opt3_alternation_stops_at_the_first_round_meeting_h_inf() {
+        // H_inf 1.5: the re-optimized zeros barely move the peak, so the alternation ends early.
+        let done = alternation(1.5, OPT_ROUNDS);
+        assert!(
+            done.rounds > 1 && done.rounds < OPT_ROUNDS,
+            "{} rounds",
+            done.rounds
+        );
+        assert!(meets(&done, 1.5));
+        let one_fewer = alternation(1.5, done.rounds - 1);
+        assert_eq!(one_fewer.rounds, done.rounds - 1);
+        assert!(
+            !meets(&one_fewer, 1.5),
+            "round {} already met H_inf",
+            one_fewer.rounds
+        );
+        // Through synthesize_ntf, the same design (its zeros and poles sorted).
+        let ntf = synthesize_ntf(3, 32.0, 3, 1.5, 0.0).unwrap();
+        assert_eq!(ntf.zeros, cplxpair(done.ntf.zeros));
+        assert_eq!(ntf.poles, cplxpair(done.ntf.poles));
+    }
+
+    #[test]
+    fn opt3_alternation_stops_at_its_round_cap() {
+        // H_inf 1.2: every round moves the peak by more than FTOL; the cap ends it.
+        let capped = alternation(1.2, OPT_ROUNDS);
+        assert_eq!(capped.rounds, OPT_ROUNDS);
+        assert!(!meets(&capped, 1.2));
+        assert_eq!(alternation(1.2, 2).rounds, 2);
     }
 
     // Reference values from PyDSM's delsig tests (order 3, OSR 64, H_inf 1.5), 4 decimals.
