@@ -794,7 +794,7 @@ mod tests {
     type Design = (usize, f64, i32, f64);
     /// (re, im) of a pole in the upper half plane (its conjugate implied).
     type Poles = &'static [(f64, f64)];
-    const DELSIG_POLES: [(Design, Poles); 3] = [
+    const DELSIG_POLES: [(Design, Poles); 4] = [
         (
             (5, 32.0, 1, 1.5),
             &[
@@ -815,6 +815,15 @@ mod tests {
             &[
                 (0.507087154927278, 0.0),
                 (0.576153167474171, 0.393126631927876),
+            ],
+        ),
+        // H_inf near 2^3: the pole parameter grows past 10, where m − √(m² − 1) leaves the
+        // unit circle for two of the poles and is reflected back.
+        (
+            (3, 8.0, 0, 7.9),
+            &[
+                (0.071976281308299, 0.0),
+                (-0.031676199950055, 0.083748366237176),
             ],
         ),
     ];
@@ -840,6 +849,19 @@ mod tests {
                 }
             }
         }
+    }
+
+    #[test]
+    fn a_pole_iteration_that_does_not_converge_is_refused_naming_h_inf() {
+        // Order 6 with H_inf barely above 1: the secant iteration is still 0.29 off after its
+        // 100 steps (DELSIG warns and keeps those poles, which miss the asked H_inf).
+        let e = synthesize_ntf(6, 32.0, 0, 1.01, 0.0).unwrap_err();
+        assert!(
+            e.starts_with("h_inf: pole iteration for H_inf = 1.01 did not converge in 100 steps"),
+            "{e}"
+        );
+        // Near enough to converge, the same order is designed.
+        assert!(synthesize_ntf(6, 32.0, 0, 1.2, 0.0).is_ok());
     }
 
     #[test]
