@@ -534,6 +534,34 @@ mod tests {
     }
 
     #[test]
+    fn cplxpair_pairs_each_value_with_its_own_partner_bit_for_bit() {
+        // Computed conjugates differ in the last bit (cos and sin of w and 2π − w round apart):
+        // each pair keeps its own stored partner, not the exact conjugate of the other.
+        let up = |x: f64| f64::from_bits(x.to_bits() + 1);
+        let (a, b) = (C64::new(0.5, 0.3), C64::new(-0.5, 0.2));
+        let (a_bar, b_bar) = (C64::new(0.5, -up(0.3)), C64::new(up(-0.5), -0.2));
+        let r = C64::new(0.25, 0.0);
+        for input in [vec![a, b_bar, b, a_bar, r], vec![b, b_bar, a, a_bar, r]] {
+            assert_eq!(cplxpair(input), vec![b_bar, b, a_bar, a, r]);
+        }
+        // Imaginary parts below 100·eps·|z| are rounding (zeroed), above it a pair (kept).
+        let tiny = 100.0 * f64::EPSILON * 0.5;
+        let out = cplxpair(vec![
+            C64::new(0.5, 0.9 * tiny),
+            C64::new(0.5, -3.0 * tiny),
+            C64::new(0.5, 3.0 * tiny),
+        ]);
+        assert_eq!(
+            out,
+            vec![
+                C64::new(0.5, -3.0 * tiny),
+                C64::new(0.5, 3.0 * tiny),
+                C64::new(0.5, 0.0)
+            ]
+        );
+    }
+
+    #[test]
     fn opt3_improves_in_band_gain_over_opt1() {
         let h1 = synthesize_ntf(4, 1000.0, 1, 1.5, 0.0).unwrap();
         let h3 = synthesize_ntf(4, 1000.0, 3, 1.5, 0.0).unwrap();
