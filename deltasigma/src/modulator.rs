@@ -504,6 +504,25 @@ mod tests {
     }
 
     #[test]
+    fn the_generic_loop_is_the_unrolled_kernels_bit_for_bit() {
+        // The loop orders above 16 run, on an order the kernels cover: the same ticks, dither
+        // included (the same Gaussian draws, scaled alike), for binary and multilevel quantizers.
+        let (b, a) = delsig4();
+        for (levels, dither, amp) in [(2, 0.0, 0.5), (2, 0.1, 0.5), (5, 0.3, 0.6 * 4.0)] {
+            let mut unrolled = Modulator::new(&b, &a, levels, dither, 11).unwrap();
+            let mut generic = unrolled.clone();
+            for k in 0..N {
+                let u = input(k, amp);
+                assert_eq!(
+                    unrolled.tick(u),
+                    generic.step_any_order(u),
+                    "L={levels} d={dither} tick {k}"
+                );
+            }
+        }
+    }
+
+    #[test]
     fn fir_detected_with_zero_padded_denominator() {
         let h = fir8();
         let mut m1 = Modulator::new(&h, &[1.0], 2, 0.0, 1).unwrap();
