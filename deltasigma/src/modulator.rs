@@ -519,6 +519,8 @@ mod tests {
                     "L={levels} d={dither} tick {k}"
                 );
             }
+            // The same state too: the filter and the error memory a retarget continues from.
+            assert_eq!(unrolled.state(), generic.state());
         }
     }
 
@@ -641,27 +643,34 @@ mod tests {
         let mut h2 = h1.clone();
         h2[3] += 0.05;
         h2[8] -= 0.02;
-        let mut m = Modulator::new(&h1, &[1.0], 2, 0.0, 1).unwrap();
-        let (mut e, mut worst) = (Vec::new(), 0.0f64);
-        for k in 0..2 * N {
-            if k == N {
-                m.retarget(&h2).unwrap();
-                // The state survives a save/restore across the switch.
-                let mut copy = Modulator::new(&h2, &[1.0], 2, 0.0, 9).unwrap();
-                copy.set_state(&m.state()).unwrap();
-                assert_eq!(copy.state(), m.state());
+        // Early (3 errors, fewer than the new order needs: those before the start are 0) and
+        // late (the memory full).
+        for switch in [3, N] {
+            let mut m = Modulator::new(&h1, &[1.0], 2, 0.0, 1).unwrap();
+            let (mut e, mut worst) = (Vec::new(), 0.0f64);
+            for k in 0..2 * N {
+                if k == switch {
+                    m.retarget(&h2).unwrap();
+                    // The state survives a save/restore across the switch.
+                    let mut copy = Modulator::new(&h2, &[1.0], 2, 0.0, 9).unwrap();
+                    copy.set_state(&m.state()).unwrap();
+                    assert_eq!(copy.state(), m.state());
+                }
+                let u = input(k, 0.5);
+                let (q, y) = m.tick(u);
+                let h = if k < switch { &h1 } else { &h2 };
+                let fb: f64 = (1..h.len())
+                    .filter(|&j| j <= k)
+                    .map(|j| h[j] * e[k - j])
+                    .sum();
+                worst = worst.max((y - (u + fb)).abs());
+                e.push(q - y);
             }
-            let u = input(k, 0.5);
-            let (q, y) = m.tick(u);
-            let h = if k < N { &h1 } else { &h2 };
-            let fb: f64 = (1..h.len())
-                .filter(|&j| j <= k)
-                .map(|j| h[j] * e[k - j])
-                .sum();
-            worst = worst.max((y - (u + fb)).abs());
-            e.push(q - y);
+            assert!(
+                worst < 1e-9,
+                "switch at {switch}: y − (u + (H − 1)e) up to {worst:e}"
+            );
         }
-        assert!(worst < 1e-9, "y − (u + (H − 1)e) up to {worst:e}");
         let (b, a) = delsig4();
         let mut iir = Modulator::new(&b, &a, 2, 0.0, 1).unwrap();
         assert!(iir.retarget(&h1).unwrap_err().contains("FIR"));
