@@ -692,7 +692,28 @@ mod tests {
         let mut bad = st.clone();
         bad[m.order() + 8] = 2.0;
         assert!(m.set_state(&bad).is_err());
+        // The error memory: each of a non-finite error and a tick count outside 0..=MAX_ORDER
+        // or not whole refused alone.
+        let seen = st.len() - 1;
+        for (i, v) in [
+            (seen - 1, f64::INFINITY),
+            (seen, -1.0),
+            (seen, 65.0),
+            (seen, 0.5),
+        ] {
+            let mut bad = st.clone();
+            bad[i] = v;
+            assert_eq!(
+                m.set_state(&bad).unwrap_err(),
+                "state: corrupt error memory",
+                "[{i}] = {v}"
+            );
+        }
         assert_eq!(m.state(), st);
+        // A state one tick in (the error memory's ring not yet wrapped) restores as it was.
+        let mut fresh = Modulator::new(&b, &a, 2, 0.1, 5).unwrap();
+        fresh.set_state(&st).unwrap();
+        assert_eq!(fresh.state(), st);
     }
 
     #[test]
