@@ -260,9 +260,9 @@ mod tests {
         let mut m = Modulator::new(&b, &a, 2, 0.0, 1).unwrap();
         let mut reference = m.clone();
         let bound = 1.5;
-        let first_beyond = (0..)
+        let first_beyond = (0..RUN_TICKS)
             .position(|_| reference.tick(0.9).1.abs() > bound)
-            .unwrap();
+            .expect("the loop goes beyond the bound within one run");
         let mut totals = Totals {
             last: 1.0,
             sum: 0.0,
