@@ -654,6 +654,26 @@ mod tests {
     }
 
     #[test]
+    fn realize_is_the_controllable_form_of_the_normalized_ratio() {
+        // Numerator and denominator scaled alike (den[0] = 2) are the same system, of the
+        // ratio's order; a constant has no state and D = num/den.
+        let ss = realize(&[1.0, -0.5, 0.25], &[1.0, -0.9, 0.2]).unwrap();
+        let scaled = realize(&[2.0, -1.0, 0.5], &[2.0, -1.8, 0.4]).unwrap();
+        assert_eq!(ss.a.nrows(), 2);
+        assert_eq!(
+            (&ss.a, &ss.b, &ss.c, ss.d),
+            (&scaled.a, &scaled.b, &scaled.c, scaled.d)
+        );
+        let constant = realize(&[3.0], &[2.0]).unwrap();
+        assert_eq!(
+            (constant.a.nrows(), constant.b.len(), constant.d),
+            (0, 0, 1.5)
+        );
+        // An empty numerator or denominator is no system.
+        assert!(realize(&[], &[1.0]).is_none() && realize(&[1.0], &[]).is_none());
+    }
+
+    #[test]
     fn invalid_inputs_give_nan_not_panic() {
         let y = yhat(0.2);
         assert!(noise_gain(&[], &[1.0], &y).is_nan());
