@@ -609,6 +609,35 @@ mod tests {
     }
 
     #[test]
+    fn the_doubling_refinement_reduces_the_residual_of_the_squaring() {
+        // Ŷ in series with an IIR NTF (σ = 0.2) and with (1 − z⁻¹)² (σ = 0.043): the two
+        // refinement steps at least halve the relative residual the squared Smith iteration
+        // leaves (measured: by 4.3 and 2.7).
+        for (slip, b, a) in [
+            (
+                0.2,
+                vec![1.0, -4.0, 6.0, -4.0, 1.0],
+                vec![1.0, -2.6, 2.6, -1.2, 0.22],
+            ),
+            (0.043, vec![1.0, -2.0, 1.0], vec![1.0]),
+        ] {
+            let y = yhat(slip);
+            let ss = series(
+                &to_differences(&realize(&y.num, &y.den).unwrap()),
+                &to_differences(&realize(&b, &a).unwrap()),
+            );
+            let w = &ss.b * ss.b.transpose();
+            let res = |p: &DMatrix<f64>| (p - &ss.a * p * ss.a.transpose() - &w).norm() / p.norm();
+            let squared = res(&smith(&ss.a, &w).unwrap());
+            let refined = res(&dlyap_doubling(&ss.a, &w).unwrap());
+            assert!(
+                refined <= 0.5 * squared,
+                "σ = {slip}: {refined:e} vs {squared:e}"
+            );
+        }
+    }
+
+    #[test]
     fn noise_gain_matches_quadrature_fir_and_iir() {
         let y = yhat(0.2);
         // FIR NTF: (1 − z⁻¹)² scaled arbitrary taps.
