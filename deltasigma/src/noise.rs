@@ -638,6 +638,38 @@ mod tests {
     }
 
     #[test]
+    fn noise_gain_of_unnormalized_and_first_order_systems_matches_quadrature() {
+        // A weight whose direct term is 0.5, not 1, and a first-order NTF-like B/A with
+        // b[0] = 2 (the cascade path, one NTF state), and an FIR one given with a[0] = 2
+        // (the Toeplitz path's normalization): each against the periodic trapezoidal rule.
+        let y = Rational {
+            num: vec![0.5, 0.2],
+            den: vec![1.0, -0.5],
+        };
+        let quad = |b: &[f64], a: &[f64]| trapezoid(&y, b, a, 0, 1 << 12)[0];
+        let close = |g: f64, q: f64| (g - q).abs() <= 1e-12 * q;
+        let (g, q) = (
+            noise_gain(&[2.0, 1.0], &[1.0, -0.5], &y),
+            quad(&[2.0, 1.0], &[1.0, -0.5]),
+        );
+        assert!(close(g, q), "cascade: {g} vs {q}");
+        let (g, q) = (
+            noise_gain(&[2.0, -1.0], &[2.0], &y),
+            quad(&[1.0, -0.5], &[1.0]),
+        );
+        assert!(close(g, q), "FIR with a[0] = 2: {g} vs {q}");
+        // Constants: no state anywhere, g = (D₁D₂)², r = [D², 0, …].
+        let constant = Rational {
+            num: vec![1.5],
+            den: vec![1.0],
+        };
+        assert_eq!(noise_gain_cascade(&[2.0], &[1.0], &constant), 9.0);
+        assert_eq!(weighted_autocorrelation(&constant, 2), vec![2.25, 0.0, 0.0]);
+        // A zero a[0] alone (an FIR denominator of 0) is invalid input too.
+        assert!(noise_gain(&[1.0], &[0.0], &y).is_nan());
+    }
+
+    #[test]
     fn noise_gain_matches_quadrature_fir_and_iir() {
         let y = yhat(0.2);
         // FIR NTF: (1 − z⁻¹)² scaled arbitrary taps.
