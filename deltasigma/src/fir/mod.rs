@@ -142,18 +142,13 @@ pub fn synthesize_motor_fir_with_report(
 /// [`synthesize_motor_fir`] constrained to NTF(e^{±jω₀}) = 0 (a zero pair on the unit
 /// circle at ω₀ radians per sample, in the signal band): still the minimum of bᵀQb under
 /// that constraint and ‖B‖∞ ≤ h_inf, certified the same way (see the `basis` module).
-/// Needs order ≥ 3.
+/// Needs order ≥ 3 (the basis refuses fewer, the design more than [`MAX_FIR_ORDER`]).
 pub fn synthesize_motor_fir_with_zero(
     y: &Rational,
     order: usize,
     h_inf: f64,
     w0: f64,
 ) -> Result<Vec<f64>, String> {
-    if order == 0 || order > MAX_FIR_ORDER {
-        return Err(format!(
-            "fir_order: must be in [1, {MAX_FIR_ORDER}], got {order}"
-        ));
-    }
     let basis = Basis::band_zero(order, w0)?;
     design_in(y, order, h_inf, true, &basis).map(|(b, _)| b)
 }

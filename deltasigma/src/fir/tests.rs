@@ -2,7 +2,7 @@
 //! an independent SOCP lower bound (a dense grid plus refined maxima, epigraph form), the
 //! certificate over a sweep, the exchange fallback, timings.
 
-use super::relaxation::{run_clarabel, ConicProblem, Solved};
+use super::relaxation::{run_clarabel, ConicProblem, Relaxation, Solved};
 use super::*;
 use crate::noise::{noise_gain, predicted_snr_db};
 use clarabel::algebra::CscMatrix;
@@ -106,6 +106,13 @@ fn bad_input_is_an_error_naming_the_parameter() {
             .unwrap_err()
             .starts_with("fir_order:"));
     }
+    let w0 = 2.0 * PI * 50.0 / FS;
+    for o in [0, 2, 65] {
+        let e = synthesize_motor_fir_with_zero(&y, o, 1.5, w0).unwrap_err();
+        assert!(e.starts_with("fir_order:"), "{o}: {e}");
+    }
+    synthesize_motor_fir_with_zero(&y, MAX_FIR_ORDER, 1.5, w0)
+        .unwrap_or_else(|e| panic!("order {MAX_FIR_ORDER} with the band zero: {e}"));
     let bad = Rational {
         num: vec![1.0],
         den: vec![1.0, -1.2],
@@ -458,6 +465,118 @@ fn fallback_exchange_without_polish() {
         assert!((-1e-12..=1e-6).contains(&d), "{d:e}");
         assert!(r.lower_bound <= rp.objective * (1.0 + 1e-12));
     }
+}
+
+/// The work the module documentation promises for the paper's designs (and the speed rests
+/// on): one relaxation, on the initial grid of 2m+3 frequencies, then a polish converging
+/// quadratically (5–6 Newton steps) and certified; Clarabel solves that SOCP in 11–16
+/// interior-point iterations (measured; bounded here by 5..=40).
+#[test]
+fn the_paper_designs_need_one_relaxation_on_the_initial_grid_and_a_few_newton_steps() {
+    for &(slip, m) in &[(0.043, 8usize), (0.2, 8), (0.6, 8), (0.2, 16), (0.2, 32)] {
+        let (_, r) = design_motor_fir(&yhat(slip), m, 1.5, true).unwrap();
+        let ctx = format!("σ={slip} m={m}: {r:?}");
+        assert!(r.polished, "{ctx}");
+        assert_eq!((r.rounds, r.frequencies), (1, 2 * m + 3), "{ctx}");
+        assert!((3..=8).contains(&r.newton_iterations), "{ctx}");
+        assert!((5..=40).contains(&r.solver_iterations), "{ctx}");
+        assert!(!r.active.is_empty(), "{ctx}");
+    }
+}
+
+/// The exchange's report counts its rounds, their Clarabel iterations and the frequencies
+/// of the last relaxation: a fallback design runs more than one relaxation, each adding at
+/// least one frequency to the grid of 2m+3.
+#[test]
+fn the_fallback_reports_the_work_of_every_relaxation() {
+    let m = 8;
+    let (_, r) = design_motor_fir(&yhat(0.2), m, 1.5, false).unwrap();
+    assert!(r.rounds >= 2, "{r:?}");
+    assert!(r.frequencies >= 2 * m + 3 + r.rounds - 1, "{r:?}");
+    assert!(r.solver_iterations as usize >= 5 * r.rounds, "{r:?}");
+    assert!(r.solver_iterations as usize <= 200 * r.rounds, "{r:?}");
+}
+
+/// A relaxation as `relaxation::solve` returns it, for the fallback's closed forms.
+fn solved_relaxation(b: &[f64]) -> Relaxation {
+    Relaxation {
+        c: b.to_vec(),
+        b: b.to_vec(),
+        accurate: true,
+        bound: 0.7,
+        status: SolverStatus::Solved,
+        iterations: 9,
+    }
+}
+
+const PROGRESS: Progress = Progress {
+    rounds: 3,
+    solver_iterations: 27,
+    frequencies: 21,
+};
+
+/// b = [1, 0.8] peaks at 1.8 (ω = 0); pulled towards [1, 0] to h_inf = 1.5 it is
+/// (1 − t)·0.8 = 0.5 with t = 0.3/0.8, its objective with qn = [1, 0.3] 1 + 0.25 + 0.3.
+#[test]
+fn the_fallback_pulls_an_infeasible_relaxation_onto_the_bound() {
+    let qn = [1.0, 0.3];
+    let (b, r) = fallback(
+        &qn,
+        &Basis::Identity,
+        1.5,
+        solved_relaxation(&[1.0, 0.8]),
+        PROGRESS,
+    )
+    .unwrap();
+    assert_eq!(b[0], 1.0);
+    assert!((b[1] - 0.5).abs() <= 1e-15, "{b:?}");
+    assert!((r.peak - 1.5).abs() <= 1e-15, "{r:?}");
+    assert!((r.objective - 1.55).abs() <= 1e-14, "{r:?}");
+    assert_eq!((r.lower_bound, r.rounds, r.solver_iterations), (0.7, 3, 27));
+    assert_eq!(
+        (r.frequencies, r.newton_iterations, r.polished),
+        (21, 0, false)
+    );
+    assert!(r.active.is_empty());
+}
+
+/// A feasible relaxation is returned as it is.
+#[test]
+fn the_fallback_keeps_a_feasible_relaxation() {
+    let b0 = [1.0, 0.4];
+    let (b, r) = fallback(
+        &[1.0, 0.3],
+        &Basis::Identity,
+        1.5,
+        solved_relaxation(&b0),
+        PROGRESS,
+    )
+    .unwrap();
+    assert_eq!(b, b0);
+    assert!((r.peak - 1.4).abs() <= 1e-15, "{r:?}");
+}
+
+/// In the band-zero space [1, 0, …] is no interior point: an infeasible relaxation there
+/// is an error naming h_inf, a feasible one is kept. B = 1 − 2cos ω₀ z⁻¹ + z⁻² peaks at
+/// 2 + 2cos ω₀ (ω = π).
+#[test]
+fn the_band_zero_fallback_refuses_what_it_cannot_pull_back() {
+    let w0 = 0.1;
+    let basis = Basis::band_zero(3, w0).unwrap();
+    let b0 = [1.0, -2.0 * w0.cos(), 1.0];
+    let qn = [1.0, 0.3, 0.1];
+    let e = fallback(&qn, &basis, 3.0, solved_relaxation(&b0), PROGRESS).unwrap_err();
+    assert!(e.starts_with("h_inf:"), "{e}");
+    let (b, r) = fallback(&qn, &basis, 4.5, solved_relaxation(&b0), PROGRESS).unwrap();
+    assert_eq!(b, b0);
+    assert!((r.peak - (2.0 + 2.0 * w0.cos())).abs() <= 1e-12, "{r:?}");
+}
+
+#[test]
+fn a_design_out_of_time_is_an_error_naming_the_order_and_the_limit() {
+    let e = timeout_error(8, 1.5);
+    assert!(e.starts_with("fir_order:"), "{e}");
+    assert!(e.contains(&format!("{TIME_LIMIT_S} s")), "{e}");
 }
 
 /// Stress sweep, all orders (~2 min): `-- --ignored --nocapture stress_sweep`. Every design
