@@ -157,3 +157,67 @@ pub(super) fn polish_kkt(pr: &KktProblem, c: &[f64], mut act: Vec<f64>) -> Optio
     }
     None
 }
+
+#[cfg(test)]
+mod tests {
+    use super::super::basis::Basis;
+    use super::*;
+
+    /// Order 1, Q̃ lags (1, ρ), one multiplier λ at ω: the Lagrangian's lags are
+    /// t = (1 + λ, ρ + λ cos ω) and its minimum over b₁ (b₀ = 1) is t₀ − t₁²/t₀ − γ²λ,
+    /// whatever point b̂ it is computed from.
+    #[test]
+    fn the_dual_bound_of_order_one_is_its_closed_form() {
+        let (rho, gamma) = (0.5, 1.5);
+        let qn = [1.0, rho];
+        let pr = KktProblem {
+            qn: &qn,
+            basis: &Basis::Identity,
+            gamma,
+        };
+        for &(w, lambda) in &[(0.0, 0.3), (1.0, 0.7), (3.0, 0.0)] {
+            let (t0, t1) = (1.0 + lambda, rho + lambda * f64::cos(w));
+            let exact = t0 - t1 * t1 / t0 - gamma * gamma * lambda;
+            for b in [[1.0, -0.2], [1.0, 0.9]] {
+                let d = dual_bound(&pr, &[w], &[lambda], &b).unwrap();
+                assert!(
+                    (d - exact).abs() <= 1e-14,
+                    "ω={w} λ={lambda} b={b:?}: {d} vs {exact}"
+                );
+            }
+        }
+        // No multiplier: the unconstrained minimum 1 − ρ²; a negative one counts as 0.
+        let d = dual_bound(&pr, &[], &[], &[1.0, 0.0]).unwrap();
+        assert!((d - (1.0 - rho * rho)).abs() <= 1e-15, "{d}");
+        let d = dual_bound(&pr, &[0.4], &[-0.2], &[1.0, 0.3]).unwrap();
+        assert!((d - (1.0 - rho * rho)).abs() <= 1e-15, "{d}");
+    }
+
+    /// Order 0 (b = [1]): nothing to minimize, d = L(b) = 1 + Σλ_j(1 − γ²).
+    #[test]
+    fn the_dual_bound_of_order_zero_is_the_lagrangian_at_b() {
+        let qn = [1.0];
+        let pr = KktProblem {
+            qn: &qn,
+            basis: &Basis::Identity,
+            gamma: 2.0,
+        };
+        let d = dual_bound(&pr, &[0.5, 2.0], &[0.25, 0.5], &[1.0]).unwrap();
+        assert!((d - (1.0 + 0.75 * (1.0 - 4.0))).abs() <= 1e-15, "{d}");
+    }
+
+    /// A Lagrangian that is not positive definite in b₁…b_m has no minimum: no bound.
+    #[test]
+    fn no_dual_bound_without_a_minimum() {
+        let qn = [1.0, 1.0];
+        let pr = KktProblem {
+            qn: &qn,
+            basis: &Basis::Identity,
+            gamma: 1.5,
+        };
+        assert!(dual_bound(&pr, &[], &[], &[1.0, 0.0]).is_some());
+        let qn = [-1.0, 0.0];
+        let pr = KktProblem { qn: &qn, ..pr };
+        assert!(dual_bound(&pr, &[], &[], &[1.0, 0.0]).is_none());
+    }
+}

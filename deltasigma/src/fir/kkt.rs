@@ -318,6 +318,30 @@ mod tests {
     use super::super::maxima::mag2_derivs;
     use super::*;
 
+    /// A Newton step of an ω_j past 0 or π lands at its mirror image: |B(e^{jω})| is even in
+    /// ω and 2π-periodic, so the mirror is the same constraint.
+    #[test]
+    fn a_frequency_past_an_end_is_mirrored_into_0_to_pi() {
+        for &(x, expected) in &[
+            (0.3, 0.3),
+            (-0.3, 0.3),
+            (PI + 0.2, PI - 0.2),
+            (0.0, 0.0),
+            (PI, PI),
+            (-PI - 0.5, PI - 0.5),
+            (7.0, 0.0),
+        ] {
+            let r = reflect(x);
+            assert!(
+                (r - expected).abs() <= 4.0 * f64::EPSILON,
+                "reflect({x}) = {r}, not {expected}"
+            );
+        }
+        for x in [-1e-300, 1e-300, 2.0 * PI] {
+            assert!((0.0..=PI).contains(&reflect(x)), "{x}");
+        }
+    }
+
     /// The derivatives of the KKT system: the C, D, E products against f, f′, f″ of |B|²
     /// and against central differences of each other.
     #[test]

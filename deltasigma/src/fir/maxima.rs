@@ -164,4 +164,54 @@ mod tests {
             assert!(is_local_maximum(&b, w), "ω = {w}");
         }
     }
+
+    /// B = 1 − a z⁻³: |B|² = 1 + a² − 2a cos 3ω peaks at 1 + a at ω = π/3 (no grid point of
+    /// the search) and at the endpoint π, and dips to 1 − a at 0 and 2π/3.
+    const A: f64 = 0.6;
+    const B3: [f64; 4] = [1.0, 0.0, 0.0, -A];
+
+    #[test]
+    fn the_maxima_of_one_minus_a_z3_are_at_a_third_of_pi_and_at_pi() {
+        let maxima = local_maxima(&B3, 0.0);
+        assert_eq!(maxima.len(), 2, "{maxima:?}");
+        let (v1, w1) = maxima[0];
+        // |B|² is flat to rounding within ~1e-8 of its peak, where the best point seen is kept
+        assert!((w1 - PI / 3.0).abs() <= 1e-7, "{maxima:?}");
+        assert_eq!(maxima[1].1, PI, "{maxima:?}");
+        for v in [v1, maxima[1].0] {
+            assert!((v - (1.0 + A)).abs() <= 1e-15, "{maxima:?}");
+        }
+    }
+
+    /// Only maxima above the floor are returned, and the grid's pre-selection (1e-3 below
+    /// it) keeps those just above.
+    #[test]
+    fn a_floor_keeps_the_maxima_above_it() {
+        assert_eq!(local_maxima(&B3, (1.0 + A) * (1.0 - 1e-4)).len(), 2);
+        assert!(local_maxima(&B3, (1.0 + A) * (1.0 + 1e-9)).is_empty());
+        // A lower maximum: 1 − a z⁻³ + c z⁻¹ (c small) splits the two heights apart.
+        let b = [1.0, 0.05, 0.0, -A];
+        let all = local_maxima(&b, 0.0);
+        let low = all.iter().map(|x| x.0).fold(f64::INFINITY, f64::min);
+        let high = all.iter().map(|x| x.0).fold(0.0, f64::max);
+        assert!(high > low * 1.01, "{all:?}");
+        let above = local_maxima(&b, 0.5 * (low + high));
+        assert_eq!(above.len(), all.len() - 1, "{above:?} of {all:?}");
+        assert!(above.iter().all(|x| x.0 > low), "{above:?}");
+    }
+
+    /// Curvature decides: maxima at π/3 and π, minima at 0 and 2π/3; a constant |B| is a
+    /// maximum at the endpoints only (f″ = 0 there, f′ ≡ 0), and not finite is none.
+    #[test]
+    fn a_local_maximum_is_told_by_its_curvature() {
+        assert!(is_local_maximum(&B3, PI / 3.0));
+        assert!(is_local_maximum(&B3, PI));
+        assert!(!is_local_maximum(&B3, 0.0));
+        assert!(!is_local_maximum(&B3, 2.0 * PI / 3.0));
+        assert!(is_local_maximum(&[1.0], 0.0));
+        assert!(is_local_maximum(&[1.0], PI));
+        assert!(!is_local_maximum(&[1.0], 1.0));
+        assert!(!is_local_maximum(&[f64::NAN], 0.0));
+        assert!(!is_local_maximum(&[1e300, 1e300], 0.0));
+    }
 }
