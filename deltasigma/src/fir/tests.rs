@@ -462,7 +462,8 @@ fn fallback_exchange_without_polish() {
         );
         assert!(!r.polished);
         assert!(peak <= h * (1.0 + 1e-12));
-        assert!((-1e-12..=1e-6).contains(&d), "{d:e}");
+        // Clarabel solves each relaxation to a relative gap of 1e-8 (measured 4e-9 to 7e-9)
+        assert!((-1e-12..=2e-8).contains(&d), "{d:e}");
         assert!(r.lower_bound <= rp.objective * (1.0 + 1e-12));
     }
 }
