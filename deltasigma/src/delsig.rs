@@ -538,8 +538,10 @@ mod tests {
         // Computed conjugates differ in the last bit (cos and sin of w and 2π − w round apart):
         // each pair keeps its own stored partner, not the exact conjugate of the other.
         let up = |x: f64| f64::from_bits(x.to_bits() + 1);
-        let (a, b) = (C64::new(0.5, 0.3), C64::new(-0.5, 0.2));
-        let (a_bar, b_bar) = (C64::new(0.5, -up(0.3)), C64::new(up(-0.5), -0.2));
+        // b, emitted first (smaller real part), is the larger of the two in modulus, and the
+        // two pairs lie closer than |b| = |b̄|·1: neither modulus nor ratio tells partners.
+        let (a, b) = (C64::new(0.5, 0.3), C64::new(-0.3, 0.6));
+        let (a_bar, b_bar) = (C64::new(0.5, -up(0.3)), C64::new(up(-0.3), -0.6));
         let r = C64::new(0.25, 0.0);
         for input in [vec![a, b_bar, b, a_bar, r], vec![b, b_bar, a, a_bar, r]] {
             assert_eq!(cplxpair(input), vec![b_bar, b, a_bar, a, r]);

@@ -217,6 +217,57 @@ mod tests {
         assert!(delsig.summary().contains("order 4") && fir.summary().contains("fir_order 8"));
     }
 
+    /// Each method's parameters are checked by name before any design; a custom NTF only
+    /// when it is parsed.
+    #[test]
+    fn validate_names_the_parameter_of_each_method() {
+        let ctx = DesignContext {
+            motor: [1.0, 0.8, 0.2, 0.21, 0.19],
+            ..DesignContext::default()
+        };
+        let delsig = |order| {
+            Method::Delsig(Delsig {
+                order,
+                osr: 32.0,
+                opt: 1,
+            })
+        };
+        assert_eq!(delsig(4).validate(&ctx), Ok(()));
+        assert_eq!(
+            delsig(0).validate(&ctx),
+            Err("order: must be >= 1, got 0".to_string())
+        );
+        let fir = |fir_order, design_slip| {
+            Method::MotorFir(MotorFir {
+                fir_order,
+                design_slip,
+                fir_band_zero: false,
+            })
+        };
+        assert_eq!(fir(8, 0.2).validate(&ctx), Ok(()));
+        assert!(fir(0, 0.2)
+            .validate(&ctx)
+            .unwrap_err()
+            .starts_with("fir_order:"));
+        assert!(fir(8, 0.0)
+            .validate(&ctx)
+            .unwrap_err()
+            .starts_with("design_slip:"));
+        let bad_motor = DesignContext {
+            motor: [1.0, -0.8, 0.2, 0.21, 0.19],
+            ..ctx
+        };
+        assert!(fir(8, 0.2)
+            .validate(&bad_motor)
+            .unwrap_err()
+            .starts_with("motor_Rr:"));
+        let custom = Method::Custom(Custom {
+            ntf_custom: "not an NTF".to_string(),
+        });
+        assert_eq!(custom.validate(&ctx), Ok(()));
+        assert!(custom.design(&ctx).is_err());
+    }
+
     fn ntf_with_pole(r: f64) -> Ntf {
         Ntf {
             b: vec![1.0, -1.0],
