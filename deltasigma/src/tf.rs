@@ -222,6 +222,44 @@ mod tests {
         assert_eq!(poly_from_roots(&[]), vec![1.0]);
     }
 
+    /// The product Π(1 − r z⁻¹) expanded in complex arithmetic.
+    fn expanded(roots: &[C64]) -> Vec<C64> {
+        let mut p = vec![c(1.0, 0.0)];
+        for &r in roots {
+            let mut next = p.clone();
+            next.push(c(0.0, 0.0));
+            for (k, &v) in p.iter().enumerate() {
+                next[k + 1] -= r * v;
+            }
+            p = next;
+        }
+        p
+    }
+
+    /// Two pairs closer to each other than to the origin, in every order the search for a
+    /// partner meets them: each root is paired with its own conjugate.
+    #[test]
+    fn poly_from_roots_pairs_each_root_with_its_conjugate() {
+        let (a, b) = (c(0.5, 0.3), c(-0.3, 0.6));
+        let orders = [
+            [a, b, b.conj(), a.conj()],
+            [a, b.conj(), b, a.conj()],
+            [b, a, a.conj(), b.conj()],
+            [a.conj(), b, a, b.conj()],
+        ];
+        for roots in orders {
+            let want = expanded(&roots);
+            let got = poly_from_roots(&roots);
+            assert_eq!(got.len(), want.len());
+            for (g, w) in got.iter().zip(&want) {
+                assert!(
+                    (g - w.re).abs() <= 1e-15 && w.im.abs() <= 1e-15,
+                    "{roots:?}: {got:?}"
+                );
+            }
+        }
+    }
+
     #[test]
     fn roots_round_trip() {
         let r = vec![
