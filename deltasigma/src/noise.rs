@@ -816,6 +816,9 @@ mod tests {
         assert!((pk - 4.0).abs() < 1e-12 && (w - PI).abs() < 1e-12);
         let (pk, w) = peak_gain(&[1.0, 0.5], &[1.0]);
         assert!((pk - 1.5).abs() < 1e-12 && w.abs() < 1e-12);
+        // A pole on the unit circle (an integrator, z = 1) is an infinite gain at ω = 0, the
+        // grid point where a(e^{jω}) = 1 − 1 vanishes exactly.
+        assert_eq!(peak_gain(&[1.0, 0.5], &[1.0, -1.0]), (f64::INFINITY, 0.0));
     }
 
     #[test]
