@@ -260,6 +260,50 @@ mod tests {
         }
     }
 
+    /// C(e^{jω}) = 1 + 2e^{−jω} + 0.5e^{−2jω}, summed term by term.
+    #[test]
+    fn eval_unit_circle_is_the_polynomial_in_e_to_minus_j_omega() {
+        let cf = [1.0, 2.0, 0.5];
+        for w in [0.0, 0.7, 2.0, std::f64::consts::PI] {
+            let want = cf.iter().enumerate().fold(c(0.0, 0.0), |acc, (k, &x)| {
+                acc + C64::from_polar(x, -(k as f64) * w)
+            });
+            let (re, im) = eval_unit_circle(&cf, w.cos(), w.sin());
+            assert!(
+                (re - want.re).abs() <= 1e-15 && (im - want.im).abs() <= 1e-15,
+                "{w}"
+            );
+        }
+    }
+
+    /// p(x) = x² − 3x + 2 at x = 2 + j: p = −1 + j, p′ = 2x − 3 = 1 + 2j.
+    #[test]
+    fn horner_gives_the_value_and_the_derivative() {
+        let (p, dp) = horner(&[1.0, -3.0, 2.0], c(2.0, 1.0));
+        assert_eq!((p, dp), (c(-1.0, 1.0), c(1.0, 2.0)));
+    }
+
+    /// 2z² − 6z + 4 = 2(z − 1)(z − 2): the leading coefficient divides out, by either
+    /// method (Durand–Kerner is the fallback when the Schur iteration fails).
+    #[test]
+    fn roots_of_a_polynomial_that_is_not_monic() {
+        let p = [2.0, -6.0, 4.0];
+        for mut r in [roots(&p), durand_kerner(&p)] {
+            r.sort_by(|a, b| a.re.total_cmp(&b.re));
+            assert_eq!(r.len(), 2);
+            assert!(
+                (r[0] - c(1.0, 0.0)).norm() < 1e-12 && (r[1] - c(2.0, 0.0)).norm() < 1e-12,
+                "{r:?}"
+            );
+        }
+        let mut r = durand_kerner(&[1.0, 0.0, 1.0]);
+        r.sort_by(|a, b| a.im.total_cmp(&b.im));
+        assert!(
+            (r[0] - c(0.0, -1.0)).norm() < 1e-12 && (r[1] - c(0.0, 1.0)).norm() < 1e-12,
+            "{r:?}"
+        );
+    }
+
     #[test]
     fn roots_round_trip() {
         let r = vec![
