@@ -162,6 +162,7 @@ pub(super) fn polish_kkt(pr: &KktProblem, c: &[f64], mut act: Vec<f64>) -> Optio
 mod tests {
     use super::super::basis::Basis;
     use super::*;
+    use std::f64::consts::PI;
 
     /// Order 1, Q̃ lags (1, ρ), one multiplier λ at ω: the Lagrangian's lags are
     /// t = (1 + λ, ρ + λ cos ω) and its minimum over b₁ (b₀ = 1) is t₀ − t₁²/t₀ − γ²λ,
@@ -219,5 +220,85 @@ mod tests {
         let qn = [-1.0, 0.0];
         let pr = KktProblem { qn: &qn, ..pr };
         assert!(dual_bound(&pr, &[], &[], &[1.0, 0.0]).is_none());
+    }
+
+    /// Order 1 with Q̃ lags (1, −0.8) and γ = 1.5: the unconstrained minimum b₁ = 0.8 peaks
+    /// at 1.8 (ω = 0), so the optimum is b = [1, 0.5] on the bound at ω = 0, with λ = 0.2
+    /// (stationarity 2(ρ + b₁) + 2λ(1 + b₁) = 0) and f = 1 + 0.25 − 0.8 = 0.45 = d(λ).
+    const QN: [f64; 2] = [1.0, -0.8];
+    const F_OPT: f64 = 0.45;
+
+    fn point(b1: f64, w: &[f64], lambda: &[f64]) -> KktPoint {
+        KktPoint {
+            c: vec![1.0, b1],
+            b: vec![1.0, b1],
+            w: w.to_vec(),
+            lambda: lambda.to_vec(),
+            iterations: 1,
+        }
+    }
+
+    fn verdict(b1: f64, w: &[f64], lambda: &[f64]) -> Verdict {
+        let pr = KktProblem {
+            qn: &QN,
+            basis: &Basis::Identity,
+            gamma: 1.5,
+        };
+        judge(&pr, &point(b1, w, lambda))
+    }
+
+    #[test]
+    fn the_optimum_is_certified_with_its_peak_and_dual_bound() {
+        match verdict(0.5, &[0.0], &[0.2]) {
+            Verdict::Certified { peak, dual_bound } => {
+                assert!((peak - 1.5).abs() <= 1e-15, "{peak}");
+                assert!((dual_bound - F_OPT).abs() <= 1e-15, "{dual_bound}");
+            }
+            _ => panic!("the optimum was not certified"),
+        }
+        // A multiplier off the optimum's: a dual bound 0.40 of 0.45, a gap far above 1e-9.
+        assert!(matches!(verdict(0.5, &[0.0], &[0.05]), Verdict::Rejected));
+    }
+
+    /// The most negative multiplier beyond −LAMBDA_TOL·f/γ² is dropped from the active set;
+    /// one within it counts as 0 (then the bound without it, 1 − 0.64, is far below f).
+    #[test]
+    fn a_negative_multiplier_beyond_rounding_leaves_the_active_set() {
+        let scale = LAMBDA_TOL * F_OPT / (1.5 * 1.5);
+        match verdict(0.5, &[0.0, 0.0], &[0.2, -3.0 * scale]) {
+            Verdict::Retry(act) => assert_eq!(act, vec![0.0]),
+            _ => panic!("λ = −3·tolerance was kept"),
+        }
+        match verdict(0.5, &[0.0, PI], &[-3.0 * scale, 0.2]) {
+            Verdict::Retry(act) => assert_eq!(act, vec![PI]),
+            _ => panic!("λ = −3·tolerance was kept"),
+        }
+        assert!(matches!(
+            verdict(0.5, &[0.0], &[-0.3 * scale]),
+            Verdict::Rejected
+        ));
+    }
+
+    /// A violated maximum, or an active frequency that is no maximum (π is |B|'s minimum),
+    /// rebuilds the active set from the maxima touching γ.
+    #[test]
+    fn a_violated_bound_or_a_minimum_rebuilds_the_active_set_from_the_maxima() {
+        match verdict(0.6, &[0.0], &[0.2]) {
+            Verdict::Retry(act) => assert_eq!(act, vec![0.0]),
+            _ => panic!("|B(1)| = 1.6 > 1.5 was not retried"),
+        }
+        match verdict(0.5, &[PI], &[0.2]) {
+            Verdict::Retry(act) => assert_eq!(act, vec![0.0]),
+            _ => panic!("a minimum was kept as active"),
+        }
+        // 1.5e-10 below γ (within TOUCH_TOL·(γ − 1) = 5e-10): touching; 1e-9 below: not.
+        match verdict(0.5 - 1.5e-10, &[PI], &[0.2]) {
+            Verdict::Retry(act) => assert_eq!(act, vec![0.0]),
+            _ => panic!("a minimum was kept as active"),
+        }
+        match verdict(0.5 - 1e-9, &[PI], &[0.2]) {
+            Verdict::Retry(act) => assert!(act.is_empty(), "{act:?}"),
+            _ => panic!("a minimum was kept as active"),
+        }
     }
 }
