@@ -573,6 +573,25 @@ fn the_band_zero_fallback_refuses_what_it_cannot_pull_back() {
     assert!((r.peak - (2.0 + 2.0 * w0.cos())).abs() <= 1e-12, "{r:?}");
 }
 
+/// The exchange's frequency set stays sorted and free of duplicates: a cut is the position
+/// of a maximum above the threshold that the set does not hold yet (to 1e-14).
+#[test]
+fn cuts_insert_new_maxima_above_the_threshold_in_order() {
+    let mut ws = vec![0.0, 1.0, 2.0, 3.0];
+    let near = [
+        (1.6, 1.5),
+        (1.6, 2.0 + 1e-15),
+        (1.6, 1.0 - 1e-15),
+        (1.2, 2.5),
+        (1.7, 0.5),
+        (1.8, 3.1),
+        (1.5, 2.7),
+    ];
+    assert_eq!(add_cuts(&mut ws, &near, 1.5), 3);
+    assert_eq!(ws, vec![0.0, 0.5, 1.0, 1.5, 2.0, 3.0, 3.1]);
+    assert_eq!(add_cuts(&mut ws, &near, 1.5), 0);
+}
+
 #[test]
 fn a_design_out_of_time_is_an_error_naming_the_order_and_the_limit() {
     let e = timeout_error(8, 1.5);
