@@ -215,6 +215,7 @@ mod tests {
             ["delsig", "motor_fir", "custom"]
         );
         assert!(delsig.summary().contains("order 4") && fir.summary().contains("fir_order 8"));
+        assert!(custom.summary().starts_with("custom: ntf_custom"));
     }
 
     /// Each method's parameters are checked by name before any design; a custom NTF only
@@ -232,6 +233,7 @@ mod tests {
                 opt: 1,
             })
         };
+        assert_eq!(delsig(1).validate(&ctx), Ok(()));
         assert_eq!(delsig(4).validate(&ctx), Ok(()));
         assert_eq!(
             delsig(0).validate(&ctx),
@@ -244,6 +246,7 @@ mod tests {
                 fir_band_zero: false,
             })
         };
+        assert_eq!(fir(1, 0.2).validate(&ctx), Ok(()));
         assert_eq!(fir(8, 0.2).validate(&ctx), Ok(()));
         assert!(fir(0, 0.2)
             .validate(&ctx)
@@ -266,6 +269,28 @@ mod tests {
         });
         assert_eq!(custom.validate(&ctx), Ok(()));
         assert!(custom.design(&ctx).is_err());
+    }
+
+    /// With fir_band_zero the motor FIR NTF vanishes at the signal frequency (ω₀ =
+    /// 2π·eval_frequency/fs), and stays within h_inf.
+    #[test]
+    fn the_band_zero_design_vanishes_at_the_signal_frequency() {
+        let ctx = DesignContext {
+            fs: 1e5,
+            h_inf: 1.5,
+            motor: [1.0, 0.8, 0.2, 0.21, 0.19],
+            eval_frequency: 50.0,
+        };
+        let method = Method::MotorFir(MotorFir {
+            fir_order: 8,
+            design_slip: 0.2,
+            fir_band_zero: true,
+        });
+        let ntf = method.design(&ctx).unwrap();
+        let w0 = 2.0 * std::f64::consts::PI * 50.0 / 1e5;
+        let (re, im) = crate::tf::eval_unit_circle(&ntf.b, w0.cos(), w0.sin());
+        assert!(re.hypot(im) <= 1e-12, "|NTF(e^jω₀)| = {}", re.hypot(im));
+        assert!(crate::noise::peak_gain(&ntf.b, &ntf.a).0 <= 1.5 + 1e-9);
     }
 
     fn ntf_with_pole(r: f64) -> Ntf {
