@@ -5,6 +5,7 @@
 //! poles, so the pole iteration follows DELSIG step for step (start value, first step, update,
 //! tolerances, iteration limit).
 
+use crate::nelder_mead::nelder_mead_box;
 use crate::tf::{Zpk, C64};
 use std::f64::consts::PI;
 
@@ -351,91 +352,6 @@ impl InBandObjective {
             .sum();
         10.0 * (s / RMS_POINTS as f64).log10()
     }
-}
-
-/// Nelder–Mead restricted to the box [lo, hi]ⁿ by projecting every trial point (the bounds of
-/// DELSIG's fmincon call). Bounded iteration count; small problems only (n ≤ 4 here).
-fn nelder_mead_box(f: impl Fn(&[f64]) -> f64, x0: &[f64], lo: f64, hi: f64) -> Vec<f64> {
-    let n = x0.len();
-    let clamp = |v: Vec<f64>| v.into_iter().map(|t| t.clamp(lo, hi)).collect::<Vec<f64>>();
-    let mut simplex: Vec<Vec<f64>> = vec![clamp(x0.to_vec())];
-    for i in 0..n {
-        let mut v = x0.to_vec();
-        let step = 0.05;
-        v[i] = if v[i] + step <= hi {
-            v[i] + step
-        } else {
-            v[i] - step
-        };
-        simplex.push(clamp(v));
-    }
-    let mut fv: Vec<f64> = simplex.iter().map(|v| f(v)).collect();
-    let combo = |a: &[f64], b: &[f64], t: f64| -> Vec<f64> {
-        // a + t (b − a), projected
-        clamp(
-            a.iter()
-                .zip(b)
-                .map(|(&ai, &bi)| ai + t * (bi - ai))
-                .collect(),
-        )
-    };
-    for _ in 0..4000 {
-        let mut idx: Vec<usize> = (0..=n).collect();
-        idx.sort_by(|&i, &j| fv[i].total_cmp(&fv[j]));
-        simplex = idx.iter().map(|&i| simplex[i].clone()).collect();
-        fv = idx.iter().map(|&i| fv[i]).collect();
-        let size = simplex[1..]
-            .iter()
-            .flat_map(|v| v.iter().zip(&simplex[0]).map(|(a, b)| (a - b).abs()))
-            .fold(0.0f64, f64::max);
-        if size < 1e-11 && (fv[n] - fv[0]).abs() < 1e-12 {
-            break;
-        }
-        let centroid: Vec<f64> = (0..n)
-            .map(|k| simplex[..n].iter().map(|v| v[k]).sum::<f64>() / n as f64)
-            .collect();
-        let worst = simplex[n].clone();
-        let xr = combo(&centroid, &worst, -1.0);
-        let fr = f(&xr);
-        if fr < fv[0] {
-            let xe = combo(&centroid, &worst, -2.0);
-            let fe = f(&xe);
-            if fe < fr {
-                simplex[n] = xe;
-                fv[n] = fe;
-            } else {
-                simplex[n] = xr;
-                fv[n] = fr;
-            }
-        } else if fr < fv[n - 1] {
-            simplex[n] = xr;
-            fv[n] = fr;
-        } else {
-            let (xc, fc) = if fr < fv[n] {
-                let xc = combo(&centroid, &worst, -0.5);
-                let fc = f(&xc);
-                (xc, fc)
-            } else {
-                let xc = combo(&centroid, &worst, 0.5);
-                let fc = f(&xc);
-                (xc, fc)
-            };
-            if fc < fv[n].min(fr) {
-                simplex[n] = xc;
-                fv[n] = fc;
-            } else {
-                let best = simplex[0].clone();
-                for i in 1..=n {
-                    simplex[i] = combo(&best, &simplex[i], 0.5);
-                    fv[i] = f(&simplex[i]);
-                }
-            }
-        }
-    }
-    let best = (0..=n)
-        .min_by(|&i, &j| fv[i].total_cmp(&fv[j]))
-        .unwrap_or(0);
-    simplex.swap_remove(best)
 }
 
 /// MATLAB `cplxpair` order: complex pairs by increasing real part (negative imaginary part
@@ -913,27 +829,6 @@ mod tests {
         );
         // Reachable at OSR 8 with the same order and bound.
         assert!(synthesize_ntf(4, 8.0, 1, 1.5, 0.0).is_ok());
-    }
-
-    #[test]
-    fn nelder_mead_finds_a_quadratics_minimum_inside_the_box_and_on_its_edge() {
-        // f = (x − c)ᵀ A (x − c), A positive definite: the minimum c inside [0, 1]², to the
-        // simplex's own tolerance; a separable one centred outside, at (1.2, 0.4): (1, 0.4).
-        let inside = |x: &[f64]| {
-            let (a, b) = (x[0] - 0.3, x[1] - 0.7);
-            a * a + 2.0 * b * b + 0.5 * a * b
-        };
-        let x = nelder_mead_box(inside, &[0.5, 0.5], 0.0, 1.0);
-        assert!(
-            (x[0] - 0.3).abs() < 1e-9 && (x[1] - 0.7).abs() < 1e-9,
-            "{x:?}"
-        );
-        let outside = |x: &[f64]| (x[0] - 1.2).powi(2) + (x[1] - 0.4).powi(2);
-        let x = nelder_mead_box(outside, &[0.98, 0.9], 0.0, 1.0);
-        assert!(x[0] == 1.0 && (x[1] - 0.4).abs() < 1e-9, "{x:?}");
-        // one variable, from the upper bound (its first step goes down)
-        let x = nelder_mead_box(|x: &[f64]| (x[0] - 0.25).powi(2), &[1.0], 0.0, 1.0);
-        assert!((x[0] - 0.25).abs() < 1e-9, "{x:?}");
     }
 
     #[test]

@@ -13,6 +13,7 @@ pub mod fir;
 mod gauss;
 pub mod leg;
 pub mod modulator;
+mod nelder_mead;
 pub mod noise;
 pub mod ntf;
 pub mod run;
