@@ -5,7 +5,6 @@
 //! poles, so the pole iteration follows DELSIG step for step (start value, first step, update,
 //! tolerances, iteration limit).
 
-use crate::nelder_mead::nelder_mead_box;
 use crate::tf::{Zpk, C64};
 use std::f64::consts::PI;
 
@@ -186,7 +185,7 @@ fn fit_poles_and_zeros(
     loop {
         let poles = hinf_poles(order, &zeros, h_inf)?;
         let obj = InBandObjective::new(&poles, osr, order);
-        let x = nelder_mead_box(|x| obj.db(x), &x0, 0.0, 1.0);
+        let x = crate::nelder_mead::nelder_mead_box(|x| obj.db(x), &x0, 0.0, 1.0);
         zeros = zeros_from_x(&x, osr, order);
         x0 = x;
         rounds += 1;
