@@ -198,6 +198,67 @@ mod tests {
         assert_eq!(s.points, want);
     }
 
+    /// The search stops on its own test, long before the step bound: a quadratic in two
+    /// variables is done in a few hundred evaluations, its last simplex within the tolerances.
+    #[test]
+    fn the_search_stops_when_the_simplex_has_collapsed() {
+        let calls = std::cell::Cell::new(0usize);
+        let f = |x: &[f64]| {
+            calls.set(calls.get() + 1);
+            (x[0] - 0.3).powi(2) + 2.0 * (x[1] - 0.7).powi(2)
+        };
+        let x = nelder_mead_box(f, &[0.5, 0.5], 0.0, 1.0);
+        assert!(
+            (x[0] - 0.3).abs() < 1e-9 && (x[1] - 0.7).abs() < 1e-9,
+            "{x:?}"
+        );
+        assert!(calls.get() < 1000, "{} evaluations", calls.get());
+    }
+
+    fn simplex(points: Vec<Vec<f64>>, values: Vec<f64>) -> Simplex {
+        Simplex {
+            points,
+            values,
+            lo: -10.0,
+            hi: 10.0,
+        }
+    }
+
+    /// Converged: every coordinate strictly within 1e-11 of the best vertex's and the values
+    /// strictly within 1e-12, wherever the simplex lies.
+    #[test]
+    fn converged_means_strictly_inside_both_tolerances() {
+        let at = |p: [f64; 2], v: [f64; 2]| simplex(vec![vec![p[0]], vec![p[1]]], v.to_vec());
+        assert!(at([0.0, 0.0], [1.0, 1.0]).converged());
+        assert!(at([3.0, 3.0 + 5e-12], [2.0, 2.0 + 5e-13]).converged());
+        assert!(!at([0.0, 1e-11], [1.0, 1.0]).converged(), "size 1e-11");
+        assert!(
+            !at([0.0, 0.0], [0.0, 1e-12]).converged(),
+            "values 1e-12 apart"
+        );
+        assert!(!at([3.0, 3.0 + 2e-11], [2.0, 2.0]).converged());
+        assert!(!at([3.0, 3.0], [2.0, 2.0 + 2e-12]).converged());
+    }
+
+    /// A trial point of equal value is no improvement: an expansion only as good as the
+    /// reflection is not taken, and a reflection only as good as the worst vertex contracts
+    /// inside. One variable, vertices 0.5 (best) and 0.75: the reflection is 0.25, the
+    /// expansion 0, the contractions 0.375 (outside) and 0.625 (inside).
+    #[test]
+    fn a_tie_is_no_improvement() {
+        let shelf = |x: &[f64]| x[0].max(0.25);
+        let bowl = |x: &[f64]| (x[0] - 0.5).powi(2);
+        for (f, kind, moved_to) in [
+            (&shelf as &dyn Fn(&[f64]) -> f64, Step::Reflection, 0.25),
+            (&bowl, Step::InsideContraction, 0.625),
+        ] {
+            let mut s = simplex(vec![vec![0.5], vec![0.75]], vec![f(&[0.5]), f(&[0.75])]);
+            assert_eq!(textbook_step(&s, f).0, kind);
+            assert_eq!(s.step(&f), kind);
+            assert_eq!(s.points, vec![vec![0.5], vec![moved_to]]);
+        }
+    }
+
     /// Nelder–Mead's step as Lagarias, Reeds, Wright & Wright (1998) state it, written from
     /// that statement: x̄ the centroid of the n best, x_r = x̄ + (x̄ − x_w); f_r < f_1: the
     /// expansion x_e = x̄ + 2(x̄ − x_w) if f_e < f_r, else x_r; f_r < f_n: x_r; f_r < f_w:
