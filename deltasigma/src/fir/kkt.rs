@@ -407,4 +407,52 @@ mod tests {
             }
         }
     }
+
+    /// The backtracking search returns the first of α₀, α₀/2, … whose residual norm is at
+    /// most (1 − 1e-4·α)·‖F‖ (Armijo), tried against that definition with ‖F‖ just above and
+    /// just below each of the first trial steps' thresholds, from α₀ = 1 and from a damped
+    /// α₀ = 0.3; with `done`, α₀ at once.
+    #[test]
+    fn the_line_search_takes_the_first_step_meeting_armijo() {
+        let qn = [1.0, 0.8, 0.5, 0.3, 0.15, 0.05, 0.01];
+        let basis = Basis::band_zero(6, 0.3).unwrap();
+        let pr = KktProblem {
+            qn: &qn,
+            basis: &basis,
+            gamma: 1.5,
+        };
+        let x = Iterate {
+            c: vec![1.0, -0.4, 0.2, 0.1, -0.05],
+            lambda: vec![0.03, 0.07],
+            w: vec![0.9, 2.4],
+        };
+        let (f, jac) = pr.residual(&x.c, &x.w, &x.lambda, true);
+        let step = jac.unwrap().lu().solve(&(-&f)).unwrap();
+        let norm_at = |alpha: f64| {
+            let t = x.advance(&step, alpha);
+            pr.residual(&t.c, &t.w, &t.lambda, false).0.norm()
+        };
+        for alpha0 in [1.0, 0.3] {
+            let alphas: Vec<f64> = (0..40).map(|k| alpha0 * 0.5f64.powi(k)).collect();
+            let norms: Vec<f64> = alphas.iter().map(|&a| norm_at(a)).collect();
+            let first_meeting =
+                |fnorm: f64| (0..40).find(|&k| norms[k] <= (1.0 - 1e-4 * alphas[k]) * fnorm);
+            for k in 0..6 {
+                let threshold = norms[k] / (1.0 - 1e-4 * alphas[k]);
+                for fnorm in [threshold * (1.0 + 1e-12), threshold * (1.0 - 1e-12)] {
+                    let (alpha, t) = pr.line_search(&x, &step, alpha0, fnorm, false);
+                    match first_meeting(fnorm) {
+                        Some(j) => {
+                            assert_eq!(alpha, alphas[j], "α₀ {alpha0}, ‖F‖ {fnorm}");
+                            assert_eq!(t.unwrap().c, x.advance(&step, alphas[j]).c);
+                        }
+                        None => assert!(t.is_none(), "α₀ {alpha0}, ‖F‖ {fnorm}"),
+                    }
+                }
+            }
+            let (alpha, t) = pr.line_search(&x, &step, alpha0, 0.0, true);
+            assert_eq!(alpha, alpha0);
+            assert_eq!(t.unwrap().w, x.advance(&step, alpha0).w);
+        }
+    }
 }
