@@ -301,4 +301,40 @@ mod tests {
             _ => panic!("a minimum was kept as active"),
         }
     }
+
+    /// The multiplier tolerance is LAMBDA_TOL·f/γ² itself: a multiplier at −1.5 and at −1 of
+    /// it (exactly, f computed as the certificate does) is dropped, one at −0.9 of it is not
+    /// (the single-bound point is then rejected on its gap); of two equally negative ones the
+    /// first (in the order Newton was given them) is dropped.
+    #[test]
+    fn the_multiplier_tolerance_is_lambda_tol_times_f_over_gamma_squared() {
+        let scale = LAMBDA_TOL * objective_of(&[1.0, 0.5], &QN) / (1.5 * 1.5);
+        for (factor, dropped) in [(1.5, true), (1.0 + 1e-15, true), (1.0, false), (0.9, false)] {
+            match verdict(0.5, &[0.0], &[-factor * scale]) {
+                Verdict::Retry(act) if dropped => assert!(act.is_empty(), "{act:?}"),
+                Verdict::Rejected if !dropped => {}
+                _ => panic!("λ = −{factor}·tolerance: dropped should be {dropped}"),
+            }
+        }
+        match verdict(0.5, &[0.0, PI], &[-3.0 * scale, -3.0 * scale]) {
+            Verdict::Retry(act) => assert_eq!(act, vec![PI]),
+            _ => panic!("neither of two negative multipliers was dropped"),
+        }
+    }
+
+    /// The duality gap is accepted up to GAP_TOL·f: d(0.2 + δ) = f − 1.875δ² + O(δ³) near the
+    /// optimal multiplier, so a multiplier off by δ = √(g/1.875) leaves a gap g; a gap of
+    /// 1e-10 (below 1e-9·0.45) is certified, one of 1e-9 is not.
+    #[test]
+    fn the_duality_gap_is_accepted_up_to_gap_tol_times_f() {
+        for (gap, certified) in [(1e-10, true), (1e-9, false)] {
+            let lambda = 0.2 + (gap / 1.875f64).sqrt();
+            let v = verdict(0.5, &[0.0], &[lambda]);
+            assert_eq!(
+                matches!(v, Verdict::Certified { .. }),
+                certified,
+                "gap {gap}"
+            );
+        }
+    }
 }
