@@ -304,6 +304,32 @@ mod tests {
         );
     }
 
+    /// Clustered roots (an NTF's zeros in a narrow band, or 16 evenly spaced ones) come out
+    /// of the companion matrix's eigenvalues 5e-6 and 3e-5 off; the Newton step that polishes
+    /// each takes them to 5e-7 and 1e-6.
+    #[test]
+    fn clustered_roots_are_polished_by_a_newton_step() {
+        for (want, tol) in [
+            (
+                (0..6)
+                    .map(|k| c(0.9 + 0.01 * k as f64, 0.0))
+                    .collect::<Vec<_>>(),
+                2e-6,
+            ),
+            ((1..=16).map(|k| c(k as f64 / 8.0, 0.0)).collect(), 1e-5),
+        ] {
+            let got = roots(&poly_from_roots(&want));
+            assert_eq!(got.len(), want.len());
+            for w in &want {
+                let d = got
+                    .iter()
+                    .map(|g| (g - w).norm())
+                    .fold(f64::INFINITY, f64::min);
+                assert!(d < tol, "root {w}: closest is {d:.1e} away");
+            }
+        }
+    }
+
     #[test]
     fn roots_round_trip() {
         let r = vec![
