@@ -821,6 +821,34 @@ mod tests {
         assert_eq!(peak_gain(&[1.0, 0.5], &[1.0, -1.0]), (f64::INFINITY, 0.0));
     }
 
+    /// Two resonances 6e-4 rad apart (pole radii 0.9999 and 0.99995, half-power widths 2e-4
+    /// and 1e-4), of a stable a and of its mirror image (poles at 1/r, the same |a| on the
+    /// circle): a grid spaced by the degree alone (π/4096 = 7.7e-4) brackets both together,
+    /// and the search inside the bracket finds the lower one (5.9e6 instead of 1.16e7); a grid
+    /// spaced by the pole radius (64/(1 − r) points, 2²⁰ for |r| ≥ 1) separates them.
+    #[test]
+    fn peak_gain_separates_two_close_resonances() {
+        let resonator = |r: f64, w: f64| [1.0, -2.0 * r * w.cos(), r * r];
+        let (a1, a2) = (resonator(0.9999, 1.0), resonator(0.99995, 1.0006));
+        let a: Vec<f64> = (0..5)
+            .map(|k| {
+                (0..3)
+                    .filter(|&i| k >= i && k - i < 3)
+                    .map(|i| a1[i] * a2[k - i])
+                    .sum()
+            })
+            .collect();
+        for (b, a) in [
+            (vec![1.0], a.clone()),
+            (vec![1.0], a.iter().rev().copied().collect()),
+        ] {
+            let (pk, w) = peak_gain(&b, &a);
+            let (gp, gw) = grid_peak(&b, &a, 1 << 22);
+            assert!(pk >= gp * (1.0 - 1e-14), "{pk} < grid {gp} at {gw} (ω {w})");
+            assert!((w - gw).abs() < 1e-6, "ω {w} vs grid {gw}");
+        }
+    }
+
     #[test]
     fn predicted_snr_formula() {
         // (A²/2)|Y|² / ((Δ²/12) g) = 1000 → 30 dB.
