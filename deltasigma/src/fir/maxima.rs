@@ -200,6 +200,20 @@ mod tests {
         assert!(above.iter().all(|x| x.0 > low), "{above:?}");
     }
 
+    /// An endpoint maximum does not absorb the others: 1 + c z⁻¹ + a z⁻³ peaks at ω = 0 at
+    /// 1 + c + a and lower near 2π/3; both are returned, each at its own ω.
+    #[test]
+    fn an_endpoint_maximum_leaves_a_lower_interior_one_in_place() {
+        let b = [1.0, 0.05, 0.0, A];
+        let maxima = local_maxima(&b, 0.0);
+        assert_eq!(maxima.len(), 2, "{maxima:?}");
+        assert_eq!(maxima[0].1, 0.0, "{maxima:?}");
+        assert!((maxima[0].0 - 1.65).abs() <= 1e-15, "{maxima:?}");
+        let (v, w) = maxima[1];
+        assert!((w - 2.0 * PI / 3.0).abs() < 0.05 && v < 1.6, "{maxima:?}");
+        assert!(is_local_maximum(&b, w) && (fir_abs(&b, w) - v).abs() <= 1e-14);
+    }
+
     /// Curvature decides: maxima at π/3 and π, minima at 0 and 2π/3; a constant |B| is a
     /// maximum at the endpoints only (f″ = 0 there, f′ ≡ 0), and not finite is none.
     #[test]
