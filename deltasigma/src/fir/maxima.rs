@@ -36,6 +36,10 @@ fn mag2_grid(b: &[f64], n: usize) -> Vec<f64> {
         .collect()
 }
 
+/// Steps of one maximum's refinement at most (bisection alone halves a bracket of two grid
+/// steps to rounding in about 45).
+const MAX_REFINE_STEPS: usize = 60;
+
 /// The local maxima (|B|, ω) of |B(e^{jω})| on [0, π] with |B| > floor: every local maximum
 /// of a uniform grid as dense as [`peak_gain`](crate::noise::peak_gain)'s (64 points per degree, ≥ 4096) is refined
 /// by a safeguarded Newton iteration on f′ = 0 inside its grid bracket (ω to rounding);
@@ -52,7 +56,7 @@ pub(super) fn local_maxima(b: &[f64], floor: f64) -> Vec<(f64, f64)> {
         if !(v[i] >= l && v[i] > r) || v[i] <= floor2 * (1.0 - 1e-3) {
             continue;
         }
-        let (best_f, best_w) = refine_maximum(b, i, n);
+        let (best_f, best_w, _) = refine_maximum(b, i, n);
         let dup = out.last().is_some_and(|x| (x.1 - best_w).abs() <= 1e-12);
         if best_f > floor2 && best_f.is_finite() && !dup {
             out.push((best_f.sqrt(), best_w));
@@ -61,15 +65,16 @@ pub(super) fn local_maxima(b: &[f64], floor: f64) -> Vec<(f64, f64)> {
     out
 }
 
-/// The maximum (f, ω) of f = |B|² in the bracket of grid point i of the grid iπ/n:
-/// safeguarded Newton on f′ = 0 (bisection when a step leaves the bracket), the best point
-/// seen, and an endpoint 0 or π within one grid step if it is at least as high.
-fn refine_maximum(b: &[f64], i: usize, n: usize) -> (f64, f64) {
+/// The maximum (f, ω) of f = |B|² in the bracket of grid point i of the grid iπ/n, and the
+/// steps taken: safeguarded Newton on f′ = 0 (bisection when a step leaves the bracket), the
+/// best point seen, and an endpoint 0 or π within one grid step if it is at least as high.
+fn refine_maximum(b: &[f64], i: usize, n: usize) -> (f64, f64, usize) {
     let h = PI / n as f64;
     let (mut lo, mut hi) = (i.saturating_sub(1) as f64 * h, (i + 1).min(n) as f64 * h);
     let mut w = i as f64 * h;
     let (mut best_f, mut best_w) = (f64::NEG_INFINITY, w);
-    for _ in 0..60 {
+    let mut steps = MAX_REFINE_STEPS;
+    for k in 0..MAX_REFINE_STEPS {
         let (f, f1, f2) = mag2_derivs(b, w);
         if f > best_f {
             best_f = f;
@@ -81,19 +86,16 @@ fn refine_maximum(b: &[f64], i: usize, n: usize) -> (f64, f64) {
         } else if f1 < 0.0 {
             hi = hi.min(w);
         }
+        // The bracket is closed: a Newton step to rounding lands on w, which may be its end.
         let mut next = if f2 < 0.0 { w - f1 / f2 } else { f64::NAN };
-        if !(next > lo && next < hi) {
+        if !(next >= lo && next <= hi) {
             next = 0.5 * (lo + hi);
         }
         if (next - w).abs() <= 4.0 * f64::EPSILON * (1.0 + w) {
+            steps = k;
             break;
         }
         w = next;
-    }
-    let f = mag2_derivs(b, w).0;
-    if f > best_f {
-        best_f = f;
-        best_w = w;
     }
     for e in [0.0, PI] {
         if (e - best_w).abs() <= h {
@@ -104,7 +106,7 @@ fn refine_maximum(b: &[f64], i: usize, n: usize) -> (f64, f64) {
             }
         }
     }
-    (best_f, best_w)
+    (best_f, best_w, steps)
 }
 
 /// Whether ω is a local maximum of f = |B|² by its curvature: f″ < 0, or f″ ≤ 0 at an
@@ -212,6 +214,39 @@ mod tests {
         let (v, w) = maxima[1];
         assert!((w - 2.0 * PI / 3.0).abs() < 0.05 && v < 1.6, "{maxima:?}");
         assert!(is_local_maximum(&b, w) && (fir_abs(&b, w) - v).abs() <= 1e-14);
+    }
+
+    /// Newton converges quadratically from a grid point, half a grid step (4e-4) from the
+    /// maximum at most: every maximum of these B is refined in at most 3 steps (bisection
+    /// alone would take about 45), an endpoint maximum, where f′ = 0 exactly, in none.
+    #[test]
+    fn a_maximum_is_refined_in_a_few_newton_steps() {
+        for b in [
+            B3.to_vec(),
+            vec![1.0, -1.7, 1.1, -0.3, 0.05, 0.2],
+            vec![1.0, 0.05, 0.0, A],
+            vec![1.0, 0.05, 0.0, -A],
+        ] {
+            let n = 4096;
+            let v = mag2_grid(&b, n);
+            let mut seen = 0;
+            for i in 0..=n {
+                let l = if i == 0 { f64::NEG_INFINITY } else { v[i - 1] };
+                let r = if i == n { f64::NEG_INFINITY } else { v[i + 1] };
+                if !(v[i] >= l && v[i] > r) {
+                    continue;
+                }
+                let (f, w, steps) = refine_maximum(&b, i, n);
+                let at_end = w == 0.0 || w == PI;
+                assert!(
+                    steps <= if at_end { 0 } else { 3 },
+                    "{b:?} at {w}: {steps} steps"
+                );
+                assert!(f >= v[i] && is_local_maximum(&b, w), "{b:?} at {w}");
+                seen += 1;
+            }
+            assert!(seen >= 2, "{b:?}");
+        }
     }
 
     /// Curvature decides: maxima at π/3 and π, minima at 0 and 2π/3; a constant |B| is a
