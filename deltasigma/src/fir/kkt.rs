@@ -369,19 +369,33 @@ mod tests {
         }
     }
 
-    /// The Jacobian of the residual against central differences, over the band-zero basis
-    /// (so that the Tᵀ·…·T reductions are exercised too).
+    /// An order-6 weight over the band-zero basis (so that the Tᵀ·…·T reductions are
+    /// exercised), γ = 1.5.
+    const QN6: [f64; 7] = [1.0, 0.8, 0.5, 0.3, 0.15, 0.05, 0.01];
+
+    fn band_zero_problem(basis: &Basis) -> KktProblem<'_> {
+        KktProblem {
+            qn: &QN6,
+            basis,
+            gamma: 1.5,
+        }
+    }
+
+    /// A point of that problem away from its optimum: two active frequencies, small λ.
+    fn off_optimum_point() -> Iterate {
+        Iterate {
+            c: vec![1.0, -0.4, 0.2, 0.1, -0.05],
+            lambda: vec![0.03, 0.07],
+            w: vec![0.9, 2.4],
+        }
+    }
+
+    /// The Jacobian of the residual against central differences.
     #[test]
     fn residual_jacobian_matches_finite_differences() {
-        let qn = [1.0, 0.8, 0.5, 0.3, 0.15, 0.05, 0.01];
         let basis = Basis::band_zero(6, 0.3).unwrap();
-        let pr = KktProblem {
-            qn: &qn,
-            basis: &basis,
-            gamma: 1.5,
-        };
-        let c = [1.0, -0.4, 0.2, 0.1, -0.05];
-        let (w, lambda) = ([0.9, 2.4], [0.03, 0.07]);
+        let pr = band_zero_problem(&basis);
+        let Iterate { c, w, lambda } = off_optimum_point();
         let (_, jac) = pr.residual(&c, &w, &lambda, true);
         let jac = jac.unwrap();
         let (m, p) = (c.len() - 1, w.len());
@@ -414,18 +428,9 @@ mod tests {
     /// α₀ = 0.3; with `done`, α₀ at once.
     #[test]
     fn the_line_search_takes_the_first_step_meeting_armijo() {
-        let qn = [1.0, 0.8, 0.5, 0.3, 0.15, 0.05, 0.01];
         let basis = Basis::band_zero(6, 0.3).unwrap();
-        let pr = KktProblem {
-            qn: &qn,
-            basis: &basis,
-            gamma: 1.5,
-        };
-        let x = Iterate {
-            c: vec![1.0, -0.4, 0.2, 0.1, -0.05],
-            lambda: vec![0.03, 0.07],
-            w: vec![0.9, 2.4],
-        };
+        let pr = band_zero_problem(&basis);
+        let x = off_optimum_point();
         let (f, jac) = pr.residual(&x.c, &x.w, &x.lambda, true);
         let step = jac.unwrap().lu().solve(&(-&f)).unwrap();
         let norm_at = |alpha: f64| {
