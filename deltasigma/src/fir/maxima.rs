@@ -249,6 +249,46 @@ mod tests {
         }
     }
 
+    /// The safeguard: on a grid far coarser than the maxima (1 + c z⁻³ − 0.6z⁻¹⁵ has a peak
+    /// every ~2π/15; grid steps π/8 and π/7) a grid maximum can sit on a convex slope (f″ > 0:
+    /// there Newton heads for a minimum; rising for c = −0.4, falling for c = 0.3), and
+    /// bisection keeps the search in its bracket: each grid maximum still yields a local
+    /// maximum of |B| inside its bracket, at least as high as the grid value.
+    #[test]
+    fn on_a_coarse_grid_the_safeguard_keeps_the_search_in_its_bracket() {
+        for (c, n) in [(0.3, 8), (-0.4, 7)] {
+            let mut b = vec![0.0; 16];
+            (b[0], b[3], b[15]) = (1.0, c, -A);
+            let h = PI / n as f64;
+            let v = mag2_grid(&b, n);
+            let (mut seen, mut convex_starts) = (0, 0);
+            for i in 0..=n {
+                let l = if i == 0 { f64::NEG_INFINITY } else { v[i - 1] };
+                let r = if i == n { f64::NEG_INFINITY } else { v[i + 1] };
+                if !(v[i] >= l && v[i] > r) {
+                    continue;
+                }
+                let (f, w, _) = refine_maximum(&b, i, n);
+                let (lo, hi) = (i.saturating_sub(1) as f64 * h, (i + 1).min(n) as f64 * h);
+                assert!(
+                    (lo..=hi).contains(&w),
+                    "c {c}, grid point {i}: ω {w} outside [{lo}, {hi}]"
+                );
+                assert!(
+                    f >= v[i] && is_local_maximum(&b, w),
+                    "c {c}, grid point {i}: ω {w}"
+                );
+                assert!((f - mag2_derivs(&b, w).0).abs() <= 1e-15 * f);
+                seen += 1;
+                convex_starts += usize::from(mag2_derivs(&b, i as f64 * h).2 > 0.0);
+            }
+            assert!(
+                seen >= 2 && convex_starts >= 1,
+                "c {c}: {seen} maxima, {convex_starts} convex"
+            );
+        }
+    }
+
     /// Curvature decides: maxima at π/3 and π, minima at 0 and 2π/3; a constant |B| is a
     /// maximum at the endpoints only (f″ = 0 there, f′ ≡ 0), and not finite is none.
     #[test]
