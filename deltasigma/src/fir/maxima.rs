@@ -216,6 +216,14 @@ mod tests {
         assert!(is_local_maximum(&b, w) && (fir_abs(&b, w) - v).abs() <= 1e-14);
     }
 
+    /// The grid points local_maxima refines: ≥ the left neighbour, > the right one.
+    fn grid_maxima(v: &[f64]) -> Vec<usize> {
+        let n = v.len() - 1;
+        (0..=n)
+            .filter(|&i| (i == 0 || v[i] >= v[i - 1]) && (i == n || v[i] > v[i + 1]))
+            .collect()
+    }
+
     /// Newton converges quadratically from a grid point, half a grid step (4e-4) from the
     /// maximum at most: every maximum of these B is refined in at most 3 steps (bisection
     /// alone would take about 45), an endpoint maximum, where f′ = 0 exactly, in none.
@@ -230,12 +238,7 @@ mod tests {
             let n = 4096;
             let v = mag2_grid(&b, n);
             let mut seen = 0;
-            for i in 0..=n {
-                let l = if i == 0 { f64::NEG_INFINITY } else { v[i - 1] };
-                let r = if i == n { f64::NEG_INFINITY } else { v[i + 1] };
-                if !(v[i] >= l && v[i] > r) {
-                    continue;
-                }
+            for i in grid_maxima(&v) {
                 let (f, w, steps) = refine_maximum(&b, i, n);
                 let at_end = w == 0.0 || w == PI;
                 assert!(
@@ -262,12 +265,7 @@ mod tests {
             let h = PI / n as f64;
             let v = mag2_grid(&b, n);
             let (mut seen, mut convex_starts) = (0, 0);
-            for i in 0..=n {
-                let l = if i == 0 { f64::NEG_INFINITY } else { v[i - 1] };
-                let r = if i == n { f64::NEG_INFINITY } else { v[i + 1] };
-                if !(v[i] >= l && v[i] > r) {
-                    continue;
-                }
+            for i in grid_maxima(&v) {
                 let (f, w, _) = refine_maximum(&b, i, n);
                 let (lo, hi) = (i.saturating_sub(1) as f64 * h, (i + 1).min(n) as f64 * h);
                 assert!(
