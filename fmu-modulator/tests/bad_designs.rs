@@ -254,10 +254,14 @@ fn designs_that_cannot_be_solved_fail_clearly_and_in_time() {
     use Outcome::{Design, Refused};
     let hard: Vec<(&str, Vec<P>, Outcome)> = vec![
         ("motor_fir h_inf = 1.0001 order 8", fir(8, 1.0001), Design),
+        // No room left (h_inf − 1 = 1e-9): the exchange stalls — the violated maxima, refined
+        // to rounding, are frequencies it already has — and names h_inf, the FIR module's
+        // documented limit for h_inf − 1 ≲ 1e-5 (before the maxima's Newton refinement was
+        // fixed to stop bisecting at every step, the exchange ended naming fir_order).
         (
             "motor_fir h_inf = 1 + 1e-9 order 8",
             fir(8, 1.0 + 1e-9),
-            Refused("fir_order"),
+            Refused("h_inf"),
         ),
         ("motor_fir h_inf = 1.0001 order 32", fir(32, 1.0001), Design),
         ("motor_fir h_inf = 1e6 order 8", fir(8, 1e6), Design),
