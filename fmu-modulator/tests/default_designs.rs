@@ -2,8 +2,10 @@
 //! design of order 8 at design_slip 0.043, 0.2 and 0.6, with and without `fir_band_zero`,
 //! give the `ntf` JSON string and the `predicted_snr_db` (to the bit) recorded in
 //! `tests/default_designs.txt`. That file was written by the build of the commit before the
-//! design check against h_inf (issue 21) with `DEFAULT_DESIGNS_WRITE=1`; a change that moves
-//! a default design, or the prediction the pinned cells rest on, fails here.
+//! design check against h_inf (issue 21) with `DEFAULT_DESIGNS_WRITE=1`, and rewritten when the
+//! refinement of |B|'s maxima became an exact Newton iteration (two band-zero designs moved by
+//! one ulp: |Δb| ≤ 2.2e-16, one prediction by one ulp); a change that moves a default design,
+//! or the prediction the pinned cells rest on, fails here.
 
 use fmi_import::{Library, OK};
 use fmu_modulator::md::{ntfdesign, vr, GUID};
